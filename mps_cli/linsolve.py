@@ -4,8 +4,8 @@ Each solver is a class with ``solve(A, b, x0) -> (x, iterations, relative_residu
 registered by the name used in the case file (``solver.linear_solver``):
 
 * ``cg``       conjugate gradients with a Jacobi preconditioner, in numba (parallel SpMV)
-* ``amg``      conjugate gradients preconditioned by a pyamg smoothed-aggregation
-               V-cycle; the hierarchy is kept across steps and rebuilt only when
+* ``amg``      conjugate gradients preconditioned by a smoothed-aggregation
+               V-cycle (pyamg setup, numba cycle); the hierarchy is kept across steps and rebuilt only when
                the iteration count grows (the matrix changes slowly in time)
 * ``bicgstab`` scipy BiCGSTAB with a Jacobi preconditioner (the peer-code choice)
 * ``direct``   sparse LU (SuperLU via scipy)
@@ -102,6 +102,16 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
     return x, it, res
 
 
+def unsigned_csr(A: sp.csr_matrix):
+    """(indptr uint64, indices uint32, data) of a CSR matrix for the numba kernels.
+
+    Unsigned indices spare numba its negative-index wraparound test in the
+    inner loops: the SpMV runs about twice as fast (0.10 vs 0.21 ms at 220k
+    nonzeros, one thread).
+    """
+    return A.indptr.astype(np.uint64), A.indices.astype(np.uint32), A.data
+
+
 class LinearSolver:
     name = ""
 
@@ -122,45 +132,258 @@ class JacobiCG(LinearSolver):
     name = "cg"
 
     def solve(self, A, b, x0):
-        x, it, res = pcg_jacobi(A.indptr, A.indices, A.data, b, x0, self.tolerance, self.max_iterations)
+        x, it, res = pcg_jacobi(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations)
         return x, int(it), float(res)
 
 
+# ---------------------------------------------------------------------------
+# Algebraic multigrid: pyamg builds the smoothed-aggregation hierarchy (setup);
+# the V-cycle and the conjugate-gradient loop run in numba (parallel), with a
+# weighted-Jacobi smoother so every sweep is a parallel SpMV. pyamg's own
+# cycle is serial Gauss-Seidel driven from Python, about 1.5 ms per cycle at
+# 8k unknowns; this one is several times cheaper (see README, Performance).
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, parallel=True)
+def _jacobi_from_zero(inv_d, omega, b, x):
+    """x = omega D^-1 b: one Jacobi sweep from x = 0."""
+    for i in prange(b.shape[0]):
+        x[i] = omega * inv_d[i] * b[i]
+
+
+@njit(cache=True, parallel=True)
+def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, y):
+    """y = x + omega D^-1 (b - A x)."""
+    for i in prange(b.shape[0]):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s -= val[k] * x[idx[k]]
+        y[i] = x[i] + omega * inv_d[i] * s
+
+
+@njit(cache=True, parallel=True)
+def _residual(ptr, idx, val, b, x, r):
+    """r = b - A x."""
+    for i in prange(b.shape[0]):
+        s = b[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s -= val[k] * x[idx[k]]
+        r[i] = s
+
+
+@njit(cache=True, parallel=True)
+def _spmv_add(ptr, idx, val, x, y, out):
+    """out = y + M x (prolongation and correction)."""
+    for i in prange(out.shape[0]):
+        s = y[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s += val[k] * x[idx[k]]
+        out[i] = s
+
+
+@njit(cache=True)
+def _level(ptr, po, idx, val, no, n, l):
+    """CSR arrays of level l from the flat hierarchy (row pointers are local to the level)."""
+    return ptr[po[l]: po[l] + n[l] + 1], idx[no[l]: no[l + 1]], val[no[l]: no[l + 1]]
+
+
+@njit(cache=True)
+def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
+            a_ptr, a_po, a_idx, a_val, a_no,
+            p_ptr, p_po, p_idx, p_val, p_no,
+            r_ptr, r_po, r_idx, r_val, r_no,
+            coarse_inv, bv, xv, yv, rv, b0, z0):
+    """z0 = M^-1 b0 by one V-cycle: two Jacobi sweeps down and up, exact coarsest solve.
+
+    Level 0 is the current matrix (f_*); the coarser levels come from the last
+    setup. With equal pre- and post-smoothing the cycle is symmetric, so it is
+    a valid preconditioner for conjugate gradients.
+    """
+    nl = n.shape[0]
+    bv[vo[0]: vo[0] + n[0]] = b0
+    for l in range(nl - 1):
+        b = bv[vo[l]: vo[l] + n[l]]
+        x = xv[vo[l]: vo[l] + n[l]]
+        y = yv[vo[l]: vo[l] + n[l]]
+        r = rv[vo[l]: vo[l] + n[l]]
+        d = inv_d[vo[l]: vo[l] + n[l]]
+        if l == 0:
+            ap, ai, av = f_ptr, f_idx, f_val
+        else:
+            ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
+        _jacobi_from_zero(d, omega[l], b, y)
+        _jacobi_sweep(ap, ai, av, d, omega[l], b, y, x)
+        _residual(ap, ai, av, b, x, r)
+        rp, ri, rw = _level(r_ptr, r_po, r_idx, r_val, r_no, n[1:], l)
+        _spmv(rp, ri, rw, r, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])
+    lc = nl - 1
+    bc = bv[vo[lc]: vo[lc] + n[lc]]
+    xc = xv[vo[lc]: vo[lc] + n[lc]]
+    xc[:] = coarse_inv @ bc
+    for l in range(nl - 2, -1, -1):
+        b = bv[vo[l]: vo[l] + n[l]]
+        x = xv[vo[l]: vo[l] + n[l]]
+        y = yv[vo[l]: vo[l] + n[l]]
+        d = inv_d[vo[l]: vo[l] + n[l]]
+        if l == 0:
+            ap, ai, av = f_ptr, f_idx, f_val
+        else:
+            ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
+        pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
+        _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
+        _jacobi_sweep(ap, ai, av, d, omega[l], b, y, x)
+        _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
+        x[:] = y
+    z0[:] = xv[vo[0]: vo[0] + n[0]]
+
+
+@njit(cache=True)
+def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, n, vo, omega, inv_d,
+             a_ptr, a_po, a_idx, a_val, a_no, p_ptr, p_po, p_idx, p_val, p_no,
+             r_ptr, r_po, r_idx, r_val, r_no, coarse_inv):
+    """Conjugate gradients preconditioned by one V-cycle; returns (x, iterations, ||r||/||b||)."""
+    m = b.shape[0]
+    for i in range(m):  # the fine-level smoother uses the current diagonal
+        dd = 0.0
+        for k in range(f_ptr[i], f_ptr[i + 1]):
+            if f_idx[k] == i:
+                dd = f_val[k]
+        inv_d[i] = 1.0 / dd if dd != 0.0 else 0.0
+    total = vo[-1]
+    bv = np.zeros(total)
+    xv = np.zeros(total)
+    yv = np.zeros(total)
+    rv = np.zeros(total)
+    bnorm = math.sqrt(_dot(b, b))
+    if bnorm == 0.0:
+        return np.zeros(m), 0, 0.0
+    x = x0.copy()
+    r = np.empty(m)
+    _residual(f_ptr, f_idx, f_val, b, x, r)
+    res = math.sqrt(_dot(r, r)) / bnorm
+    z = np.empty(m)
+    p = np.empty(m)
+    ap = np.empty(m)
+    rz = 0.0
+    it = 0
+    while res > tol and it < maxiter:
+        _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d, a_ptr, a_po, a_idx, a_val, a_no,
+                p_ptr, p_po, p_idx, p_val, p_no, r_ptr, r_po, r_idx, r_val, r_no,
+                coarse_inv, bv, xv, yv, rv, r, z)
+        rz_new = _dot(r, z)
+        if it == 0:
+            p[:] = z
+        else:
+            _update_p(p, z, rz_new / rz)
+        rz = rz_new
+        _spmv(f_ptr, f_idx, f_val, p, ap)
+        alpha = rz / _dot(p, ap)
+        rr = _axpy_pair(x, r, p, ap, alpha)
+        res = math.sqrt(rr) / bnorm
+        it += 1
+    return x, it, res
+
+
+@njit(cache=True, parallel=True)
+def _axpy_pair(x, r, p, ap, alpha):
+    """x += alpha p; r -= alpha A p; returns r.r."""
+    rr = 0.0
+    for i in prange(x.shape[0]):
+        x[i] += alpha * p[i]
+        r[i] -= alpha * ap[i]
+        rr += r[i] * r[i]
+    return rr
+
+
+def _flatten(mats, n_rows):
+    """Concatenate CSR matrices into (ptr, ptr_offsets, indices, values, nnz_offsets)."""
+    ptr_parts, idx_parts, val_parts = [], [], []
+    po, no = [0], [0]
+    for M, nr in zip(mats, n_rows):
+        if M is None:  # placeholder (the fine level is passed separately)
+            ptr_parts.append(np.zeros(nr + 1, dtype=np.uint64))
+        else:
+            ptr_parts.append(M.indptr.astype(np.uint64))
+            idx_parts.append(M.indices.astype(np.uint32))
+            val_parts.append(M.data.astype(np.float64))
+        po.append(po[-1] + nr + 1)
+        no.append(no[-1] + (0 if M is None else M.nnz))
+    cat = lambda parts, dt: np.concatenate(parts).astype(dt) if parts else np.zeros(0, dtype=dt)
+    return (cat(ptr_parts, np.uint64), np.array(po, dtype=np.int64), cat(idx_parts, np.uint32),
+            cat(val_parts, np.float64), np.array(no, dtype=np.int64))
+
+
+def _jacobi_weight(A, inv_d):
+    """omega = 4 / (3 rho(D^-1 A)), the usual weight of a Jacobi smoother in smoothed aggregation.
+
+    rho is estimated by pyamg (Lanczos) on the symmetric D^-1/2 A D^-1/2.
+    """
+    from pyamg.util.linalg import approximate_spectral_radius
+
+    s = sp.diags(np.sqrt(inv_d))
+    rho = approximate_spectral_radius((s @ A @ s).tocsr(), symmetric=True)
+    return 4.0 / (3.0 * max(float(rho), 1e-12))
+
+
 class AMGCG(LinearSolver):
+    """CG preconditioned by a smoothed-aggregation V-cycle (setup: pyamg; cycle and CG: numba).
+
+    The hierarchy is set up once and reused while the particles move: the fine
+    level always uses the current matrix, the coarse levels the last setup.
+    It is rebuilt when the iteration count exceeds twice that of the first
+    solve after the last setup plus 10 (the coarse levels have gone stale), or
+    when the matrix size changes.
+    """
+
     name = "amg"
+    max_coarse = 300  # unknowns on the coarsest level, solved exactly with a dense inverse
 
     def __init__(self, tolerance, max_iterations):
         super().__init__(tolerance, max_iterations)
-        self._M = None
+        self._h = None
         self._shape = None
         self._base_iterations = None
+        self.setups = 0
 
     def _build(self, A):
         import pyamg
 
-        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=200, symmetry="symmetric")
-        self._M = ml.aspreconditioner(cycle="V")
+        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric")
+        mats = [lv.A.tocsr() for lv in ml.levels]
+        n = np.array([M.shape[0] for M in mats], dtype=np.int64)
+        vo = np.concatenate(([0], np.cumsum(n))).astype(np.int64)
+        inv_d = np.zeros(vo[-1])
+        omega = np.zeros(len(mats))
+        for l, M in enumerate(mats):
+            d = M.diagonal()
+            inv_d[vo[l]: vo[l + 1]] = np.where(d != 0.0, 1.0 / np.where(d != 0.0, d, 1.0), 0.0)
+            if l < len(mats) - 1:
+                omega[l] = _jacobi_weight(M, inv_d[vo[l]: vo[l + 1]])
+        Ps = [lv.P.tocsr() for lv in ml.levels[:-1]]
+        Rs = [lv.R.tocsr() for lv in ml.levels[:-1]]
+        coarse = mats[-1].toarray()
+        try:
+            coarse_inv = np.linalg.inv(coarse)
+        except np.linalg.LinAlgError:
+            coarse_inv = np.linalg.pinv(coarse)
+        self._h = (n, vo, omega, inv_d, *_flatten([None] + mats[1:], n), *_flatten(Ps, n[:-1]),
+                   *_flatten(Rs, n[1:]), np.ascontiguousarray(coarse_inv))
         self._shape = A.shape
         self._base_iterations = None
+        self.setups += 1
 
     def solve(self, A, b, x0):
-        if self._M is None or self._shape != A.shape:
+        if self._h is None or self._shape != A.shape:
             self._build(A)
-        x, it = self._cg(A, b, x0)
+        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance,
+                              self.max_iterations, *self._h)
+        it = int(it)
         if self._base_iterations is None:
             self._base_iterations = max(it, 1)
         elif it > 2 * self._base_iterations + 10:
-            self._M = None  # stale hierarchy: rebuild on the next call
-        return x, it, self.residual(A, x, b)
-
-    def _cg(self, A, b, x0):
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        x, info = spla.cg(A, b, x0=x0, rtol=self.tolerance, atol=0.0, maxiter=self.max_iterations, M=self._M, callback=cb)
-        return x, count[0]
+            self._h = None  # stale hierarchy: rebuild on the next call
+        return x, it, float(res)
 
 
 class JacobiBiCGSTAB(LinearSolver):
