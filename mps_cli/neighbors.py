@@ -115,6 +115,52 @@ def neighbor_list(pos, radius):
     return start.astype(np.uint64), index
 
 
+@njit(cache=True, parallel=True)
+def _count_near(pos, start, index, radius2, count):
+    for i in prange(pos.shape[0]):
+        c = 0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            r2 = 0.0
+            for d in range(pos.shape[1]):
+                dx = pos[j, d] - pos[i, d]
+                r2 += dx * dx
+            if r2 < radius2:
+                c += 1
+        count[i + 1] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill_near(pos, start, index, radius2, near_start, near_index):
+    for i in prange(pos.shape[0]):
+        k = near_start[i]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            r2 = 0.0
+            for d in range(pos.shape[1]):
+                dx = pos[j, d] - pos[i, d]
+                r2 += dx * dx
+            if r2 < radius2:
+                near_index[k] = j
+                k += 1
+
+
+def sublist(pos, start, index, radius):
+    """The pairs of a CSR neighbour list closer than a smaller `radius` (m), as a CSR list of its own.
+
+    The stepper keeps one list at the Laplacian radius and this one at the
+    number-density radius (about 15 instead of 36 neighbours in 2D), so the
+    kernels of the small radius do not walk the large list.
+    """
+    n = pos.shape[0]
+    count = np.zeros(n + 1, dtype=np.int64)
+    _count_near(pos, start, index, radius * radius, count)
+    near_start = np.cumsum(count)
+    near_index = np.empty(int(near_start[-1]), dtype=np.uint32)
+    _fill_near(pos, start, index, radius * radius, near_start, near_index)
+    return near_start.astype(np.uint64), near_index
+
+
 def brute_force_neighbors(pos: np.ndarray, radius: float) -> list[set[int]]:
     """Reference O(N^2) search, for tests."""
     d2 = ((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1)

@@ -26,7 +26,7 @@ from . import operators as op
 from . import pressure as ppe
 from .case import Case
 from .linsolve import make_solver
-from .neighbors import neighbor_list
+from .neighbors import neighbor_list, sublist
 from .particles import Particles
 
 VISCOSITY_MODES = {"particle": 0, "arithmetic": 1, "harmonic": 2}
@@ -89,7 +89,7 @@ class Stepper:
         self.n_rows = particles.n_rows
         self.fluid = particles.kind == op.FLUID
         self.timers: dict[str, float] = defaultdict(float)
-        self._list = None  # (start, index)
+        self._list = None  # (start, index) at re_lap + skin, (start, index) at re_n + skin
         self._list_pos = None  # positions at the last build
         self.rebuilds = 0
 
@@ -100,12 +100,16 @@ class Stepper:
         return t1
 
     def _neighbors(self, pos: np.ndarray):
-        """The neighbour list, rebuilt only when some particle moved more than skin/2 since the last build."""
+        """Neighbour lists at the Laplacian and the number-density radius (each plus the skin),
+        rebuilt only when some particle moved more than skin/2 since the last build."""
         if self._list is not None:
             moved = np.max(np.abs(pos - self._list_pos)) * np.sqrt(self.c.dim)
             if moved <= 0.5 * self.c.skin:
                 return self._list
-        self._list = neighbor_list(pos, self.c.re_lap + self.c.skin)
+        c = self.c
+        start, index = neighbor_list(pos, max(c.re_lap, c.re_n) + c.skin)
+        near = sublist(pos, start, index, c.re_n + c.skin) if c.re_n < c.re_lap else (start, index)
+        self._list = (start, index, *near)
         self._list_pos = pos.copy()
         self.rebuilds += 1
         return self._list
@@ -117,11 +121,11 @@ class Stepper:
         t = time.perf_counter()
 
         # 1. neighbours at x^n
-        start, index = self._neighbors(p.position)
+        start, index, near_s, near_i = self._neighbors(p.position)  # radius re_lap, radius re_n
         t = self._tick("neighbours", t)
 
         # 2-3. explicit viscosity and gravity, prediction (paper eq. 2)
-        p.density = op.wall_density(p.position, p.kind, p.density, start, index, c.re_n)
+        p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         acc = op.viscous_acceleration(
             p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam, self.visc_mode
         )
@@ -130,22 +134,22 @@ class Stepper:
         x_star = p.position + dt * u_star
         t = self._tick("explicit", t)
 
-        start, index = self._neighbors(x_star)
+        start, index, near_s, near_i = self._neighbors(x_star)
         t = self._tick("neighbours", t)
 
         # 4. collision
         if s.collision_distance > 0:
             dv = op.collision_velocity_change(
-                x_star, u_star, p.kind, p.density, start, index, s.collision_distance * c.l0, s.restitution
+                x_star, u_star, p.kind, p.density, near_s, near_i, s.collision_distance * c.l0, s.restitution
             )
             u_star += dv
             x_star += dt * dv
         t = self._tick("collision", t)
 
         # 5-6. number density and free surface at x*
-        n_star, count = op.number_density(x_star, start, index, c.re_n)
+        n_star, count = op.number_density(x_star, near_s, near_i, c.re_n)
         surface = ppe.free_surface(p.kind, n_star, count, c.n0, s.free_surface_threshold, c.count0, s.neighbor_count_threshold)
-        div_u = op.divergence(x_star, u_star, p.kind, start, index, c.re_n, c.n0) if self.mixed else n_star
+        div_u = op.divergence(x_star, u_star, p.kind, near_s, near_i, c.re_n, c.n0) if self.mixed else n_star
         b = ppe.source_term(p.kind, n_star, div_u, c.n0, dt, s.relaxation, self.mixed)
         t = self._tick("density", t)
 
@@ -169,7 +173,7 @@ class Stepper:
         t = self._tick("solve", t)
 
         # 9. correction (paper eq. 1)
-        acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, start, index, c.re_n, c.n0, self.pairwise)
+        acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise)
         p.velocity = u_star + dt * acc_p
         p.position = x_star + dt * dt * acc_p
         p.pressure = pressure

@@ -1,94 +1,251 @@
 #!/usr/bin/env python
-"""Benchmark: ms per time step of the MPS solver, total and per phase.
+"""The project's benchmark: time per step of the MPS solver, per phase, with memory.
 
-Default set-up (issue "The core"): a dam break with l0 = 0.005 m, a 0.25 m x
-0.5 m water column in a 1 m x 0.6 m tank (about 7,000 particles), fixed
-dt = 2.5e-4 s. The first steps (numba compilation, or loading the on-disk
-cache) are timed separately and not counted.
+Dam-break set-ups of growing size (a water column 0.25 m x 0.5 m in a tank
+1 m x 0.6 m, the spacing l0 chosen to give the particle count), fixed steps:
 
-    python scripts/bench.py                 # 7k dam break, 200 timed steps
-    python scripts/bench.py --solver amg --steps 100
-    python scripts/bench.py --json          # machine-readable
+    python scripts/bench.py                       # the 7k case of issue "The core", dt = 2.5e-4 s
+    python scripts/bench.py --sizes 2k 8k 32k 128k
+    python scripts/bench.py --sizes 1M --steps 20 # the million-particle memory check
+    python scripts/bench.py --hamada              # `mps run cases/hamada1998.toml` to 2.0 s, wall time
+    python scripts/bench.py --sizes 7k --sim-time 0.5   # fixed simulated time instead of fixed steps
+    python scripts/bench.py --json > bench.json   # machine-readable, to compare runs
+    python scripts/bench.py --cold-cache          # empty numba cache: measures true compile time
+
+Every set-up runs in its own process, so peak memory (RSS high-water mark)
+is per set-up. Reported per set-up:
+
+* particles, dt, steps; ms per step, total and per phase (the stepper's
+  timers: neighbours, explicit, collision, density, assembly, solve,
+  correction); output ms per snapshot (one HDF5 snapshot + one VTU file);
+* pressure-solver iterations (mean, max), AMG set-ups;
+* wall seconds per simulated second;
+* peak RSS, and bytes per particle above the baseline of an interpreter
+  that has loaded every kernel (the baseline is reported too);
+* warm-up seconds: the first steps of a tiny case, i.e. numba compilation
+  (``--cold-cache``) or loading the on-disk cache (default).
+
+dt is 2.5e-4 s for the 7k set-up and scales with l0 (same Courant number).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import resource
+import os
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
-import numpy as np
-
-from mps_cli.case import parse_case
-from mps_cli.particles import build_particles
-from mps_cli.stepper import Stepper
+ROOT = Path(__file__).resolve().parent.parent
+SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "32k": 32000, "128k": 128000, "512k": 512000, "1M": 1000000}
 
 
-def dambreak_case(l0: float, solver: str, width=0.25, height=0.5, tank=(1.0, 0.6), dt=2.5e-4):
+def dambreak_case(l0: float, solver: str, dt: float):
+    from mps_cli.case import parse_case
+
     return parse_case(
         {
             "case": {"name": "bench_dambreak"},
             "particles": {"spacing": l0},
             "physics": {"gravity": [0.0, -9.81]},
             "materials": {"water": {"density": 1000.0, "kinematic_viscosity": 1e-6}},
-            "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [width, height]}],
-            "tank": {"min": [0.0, 0.0], "max": list(tank)},
-            "time": {"end_time": 1.0, "step": dt, "output_interval": 0.1},
+            "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [0.25, 0.5]}],
+            "tank": {"min": [0.0, 0.0], "max": [1.0, 0.6]},
+            "time": {"end_time": 10.0, "step": dt, "output_interval": 10.0},
             "solver": {"linear_solver": solver},
         },
         "bench",
     )
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--spacing", type=float, default=0.005, help="l0 (m), default 0.005 (about 7k particles)")
-    ap.add_argument("--steps", type=int, default=200, help="timed steps")
-    ap.add_argument("--warmup", type=int, default=5, help="untimed first steps (compilation)")
-    ap.add_argument("--solver", default="cg", help="linear solver: cg, amg, bicgstab, direct")
-    ap.add_argument("--json", action="store_true", help="print one JSON object")
-    a = ap.parse_args(argv)
+def count_particles(l0: float) -> int:
+    """Particles (fluid + 3 wall rows) of the dam break at spacing l0, without building them."""
+    nf = round(0.25 / l0) * round(0.5 / l0)
+    nx, ny = round(1.0 / l0), round(0.6 / l0)
+    walls = (nx + 6) * 3 + 2 * 3 * ny
+    return nf + walls
 
-    case = dambreak_case(a.spacing, a.solver)
+
+def spacing_for(n_target: int) -> float:
+    """l0 (m) whose dam break has about n_target particles (bisection on the count)."""
+    lo, hi = 1e-5, 0.05
+    for _ in range(60):
+        mid = (lo * hi) ** 0.5
+        if count_particles(mid) > n_target:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def _rss_mb() -> tuple[float, float]:
+    """(current RSS, peak RSS) in MB, from /proc/self/status."""
+    cur = peak = 0.0
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                cur = float(line.split()[1]) / 1024
+            elif line.startswith("VmHWM:"):
+                peak = float(line.split()[1]) / 1024
+    return cur, peak
+
+
+def run_one(l0: float, steps: int, sim_time: float | None, solver: str) -> dict:
+    """One set-up, in this process: warm-up on a tiny case, then the timed steps."""
+    import numpy as np
+
+    from mps_cli.output.hdf5 import HDF5Writer
+    from mps_cli.output.vtu import write_vtu
+    from mps_cli.particles import build_particles
+    from mps_cli.stepper import Stepper
+
+    dt = 2.5e-4 * l0 / spacing_for(SIZES["7k"])
+    # warm-up: every kernel compiled or loaded from the cache, on a tiny case
+    t0 = time.perf_counter()
+    small = dambreak_case(0.02, solver, 2.5e-4 * 4)
+    ps = build_particles(small)
+    st = Stepper(small, ps)
+    for _ in range(3):
+        st.step(ps, small.time.step)
+    warm = time.perf_counter() - t0
+    base_mb, _ = _rss_mb()
+
+    case = dambreak_case(l0, solver, dt)
     p = build_particles(case)
     st = Stepper(case, p)
-    dt = case.time.step
-    t0 = time.perf_counter()
-    for _ in range(a.warmup):
-        st.step(p, dt)
-    warm = time.perf_counter() - t0
+    st.step(p, dt)  # first step: AMG set-up and list build, not timed
     st.timers.clear()
+    n_steps = steps if sim_time is None else max(1, int(round(sim_time / dt)))
     iters = []
     t0 = time.perf_counter()
-    for _ in range(a.steps):
+    for _ in range(n_steps):
         iters.append(st.step(p, dt).iterations)
     total = time.perf_counter() - t0
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    res = {
-        "particles": p.n,
-        "fluid_particles": p.counts()["fluid"],
-        "solver": a.solver,
+
+    with tempfile.TemporaryDirectory() as tmp:  # output: one snapshot each way
+        t1 = time.perf_counter()
+        h5 = HDF5Writer(Path(tmp) / "p.h5", p, ["water"])
+        h5.write(p, 0.0, 0)
+        h5.close()
+        t2 = time.perf_counter()
+        write_vtu(Path(tmp) / "p.vtu", p.position, {"pressure": p.pressure, "velocity": p.velocity, "material": p.material})
+        t3 = time.perf_counter()
+    _, peak_mb = _rss_mb()
+    setups = getattr(st.solver, "setups", None)
+    return {
+        "particles": int(p.n),
+        "fluid_particles": int(p.counts()["fluid"]),
+        "spacing": l0,
         "dt": dt,
-        "steps": a.steps,
-        "ms_per_step": 1e3 * total / a.steps,
-        "ms_per_phase": {k: 1e3 * v / a.steps for k, v in st.timers.items()},
+        "solver": solver,
+        "steps": n_steps,
+        "ms_per_step": 1e3 * total / n_steps,
+        "ms_per_phase": {k: 1e3 * v / n_steps for k, v in st.timers.items()},
+        "output_ms_per_snapshot": {"hdf5": 1e3 * (t2 - t1), "vtu": 1e3 * (t3 - t2)},
         "solver_iterations_mean": float(np.mean(iters)),
         "solver_iterations_max": int(np.max(iters)),
+        "amg_setups": setups,
         "warmup_seconds": warm,
-        "peak_rss_mb": rss_mb,
-        "simulated_seconds": a.steps * dt,
-        "wall_seconds_per_simulated_second": total / (a.steps * dt),
+        "wall_seconds_per_simulated_second": total / (n_steps * dt),
+        "baseline_rss_mb": base_mb,
+        "peak_rss_mb": peak_mb,
+        "bytes_per_particle_above_baseline": (peak_mb - base_mb) * 2**20 / p.n,
+        "bytes_per_particle_total": peak_mb * 2**20 / p.n,
+        "numba_threads": int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)),
     }
-    if a.json:
-        print(json.dumps(res, indent=2))
+
+
+def run_hamada(env) -> dict:
+    """`mps run cases/hamada1998.toml` in a fresh process: wall time with compilation or cache load."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        t0 = time.perf_counter()
+        subprocess.run([str(Path(sys.executable).parent / "mps"), "run", str(ROOT / "cases" / "hamada1998.toml"),
+                        "--out", str(out), "-q"], check=True, env=env)
+        wall = time.perf_counter() - t0
+        man = json.loads((out / "run.json").read_text())
+    return {
+        "case": "hamada1998",
+        "wall_seconds_total": wall,
+        "wall_seconds_solver_loop": man.get("wall_seconds"),
+        "steps": man.get("steps"),
+        "particles": man.get("particles", {}).get("total") if isinstance(man.get("particles"), dict) else man.get("particles"),
+        "ms_per_step": 1e3 * man["wall_seconds"] / man["steps"] if man.get("steps") else None,
+        "seconds_per_phase": man.get("seconds_per_phase"),
+        "pressure_iterations": man.get("pressure_iterations"),
+    }
+
+
+def _print(res: dict):
+    if res.get("case") == "hamada1998":
+        print(f"hamada1998: {res['wall_seconds_total']:.1f} s wall for `mps run` (compile/cache load and output included), "
+              f"{res['steps']} steps, {res['ms_per_step']:.1f} ms per step in the loop")
+        if res.get("seconds_per_phase"):
+            print("  seconds per phase: " + ", ".join(f"{k} {v:.1f}" for k, v in res["seconds_per_phase"].items()))
         return
-    print(f"dam break, l0 = {a.spacing} m: {res['particles']} particles ({res['fluid_particles']} fluid), dt = {dt} s, solver {a.solver}")
-    print(f"  {res['ms_per_step']:.2f} ms per step over {a.steps} steps; warm-up ({a.warmup} steps, compile/cache load) {warm:.1f} s")
+    print(f"dam break {res['particles']} particles (l0 = {res['spacing']:.3g} m, dt = {res['dt']:.3g} s, {res['solver']}, "
+          f"{res['numba_threads']} threads): {res['ms_per_step']:.2f} ms/step over {res['steps']} steps, "
+          f"{res['wall_seconds_per_simulated_second']:.1f} s wall per simulated s")
     print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
-    print(f"  pressure-solver iterations: mean {res['solver_iterations_mean']:.1f}, max {res['solver_iterations_max']}")
-    print(f"  peak memory (RSS): {rss_mb:.0f} MB; {res['wall_seconds_per_simulated_second']:.1f} s wall per simulated second")
+    o = res["output_ms_per_snapshot"]
+    print(f"  output per snapshot (ms): hdf5 {o['hdf5']:.1f}, vtu {o['vtu']:.1f}")
+    print(f"  solver iterations mean {res['solver_iterations_mean']:.1f} max {res['solver_iterations_max']}, "
+          f"AMG set-ups {res['amg_setups']}")
+    print(f"  peak RSS {res['peak_rss_mb']:.0f} MB (baseline {res['baseline_rss_mb']:.0f} MB): "
+          f"{res['bytes_per_particle_above_baseline']:.0f} B/particle above baseline, {res['bytes_per_particle_total']:.0f} B total; "
+          f"warm-up {res['warmup_seconds']:.1f} s")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", nargs="*", default=["7k"], help=f"set-ups by particle count: {', '.join(SIZES)} (default 7k)")
+    ap.add_argument("--spacing", type=float, default=None, help="one set-up at this l0 (m) instead of --sizes")
+    ap.add_argument("--steps", type=int, default=100, help="timed steps per set-up (default 100)")
+    ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per set-up instead of --steps")
+    ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
+    ap.add_argument("--hamada", action="store_true", help="also time `mps run cases/hamada1998.toml`")
+    ap.add_argument("--cold-cache", action="store_true", help="use an empty numba cache (true compile time)")
+    ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
+    ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
+    a = ap.parse_args(argv)
+
+    if a.one is not None:
+        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver)))
+        return 0
+
+    env = dict(os.environ)
+    tmpcache = None
+    if a.cold_cache:
+        tmpcache = tempfile.TemporaryDirectory()
+        env["NUMBA_CACHE_DIR"] = tmpcache.name
+    spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s]) for s in a.sizes]
+    results = []
+    for l0 in spacings:
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver]
+        if a.sim_time is not None:
+            cmd += ["--sim-time", repr(a.sim_time)]
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+        res = json.loads(out.stdout.strip().splitlines()[-1])
+        results.append(res)
+        if not a.json:
+            _print(res)
+    if len(results) > 1 and not a.json:
+        import math
+
+        r0, r1 = results[0], results[-1]
+        k = math.log(r1["ms_per_step"] / r0["ms_per_step"]) / math.log(r1["particles"] / r0["particles"])
+        print(f"scaling: time per step ~ N^{k:.2f} from {r0['particles']} to {r1['particles']} particles")
+    if a.hamada:
+        res = run_hamada(env)
+        results.append(res)
+        if not a.json:
+            _print(res)
+    if a.json:
+        print(json.dumps(results, indent=2))
+    return 0
 
 
 if __name__ == "__main__":
