@@ -90,5 +90,9 @@ def info(case_file, overrides):
     click.echo(case_info(case))
 
 
+from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; its work is in mps_cli/postprocess/)
+
+main.add_command(postprocess)
+
 if __name__ == "__main__":  # pragma: no cover
     main()

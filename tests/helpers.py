@@ -2,24 +2,30 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from mps_cli.case import load_case
+from mps_cli.run import run_case
+
 ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(__file__).resolve().parent / "data"
 CASES = ROOT / "cases"
 
+# the dam-break validation run (test_validation) whose front `mps postprocess` must report (test_postprocess)
+DAMBREAK_VALIDATION = ("time.end_time=0.24", "output.vtu=false")
+_RUNS: dict = {}
 
-def read_reference_csv(name: str, set_name: str | None = None) -> np.ndarray:
-    """(T, Z) pairs from a reference CSV in tests/data (comment lines start with #)."""
-    with open(DATA / name) as fh:
-        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
-    if set_name is not None:
-        rows = [r for r in rows if r["set"] == set_name]
-    return np.array([(float(r["T"]), float(r["Z"] if "Z" in r else r["H"])) for r in rows])
+
+def cached_run(tmp_path_factory, case_file, overrides=()) -> Path:
+    """Run a case once per test session into a temporary run directory (reused by later callers)."""
+    key = (str(case_file), tuple(overrides))
+    if key not in _RUNS:
+        case = load_case(case_file, list(overrides))
+        out = tmp_path_factory.mktemp(case.name) / "run"
+        run_case(case, out, quiet=True, command=["mps", "run", str(case_file), *[f"--set={o}" for o in overrides]])
+        _RUNS[key] = out
+    return _RUNS[key]
 
 
 @pytest.fixture

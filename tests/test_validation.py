@@ -1,8 +1,9 @@
 """Validation against analytic results and published data (coarse, runs in seconds).
 
 * Hydrostatic tank: bottom pressure against rho g h.
-* Dam break: surge front against Martin & Moyce (1952), n^2 = 2 (tests/data/martin_moyce_1952_n2_2.csv,
-  set "lethe", digitized; source in the file), and the Koshizuka & Oka (1996) MPS curve.
+* Dam break: surge front against Martin & Moyce (1952), n^2 = 2 (mps_cli/data/martin_moyce_1952_n2_2.csv,
+  set "lethe", digitized; source in the file), and the Koshizuka & Oka (1996) MPS curve. The run is written to a
+  run directory and its front is the one `mps postprocess` reports (mps_cli/postprocess/front.py).
 """
 
 import math
@@ -13,10 +14,12 @@ import pytest
 from mps_cli.case import load_case
 from mps_cli.operators import FLUID
 from mps_cli.particles import build_particles
-from mps_cli.postprocess.front import front_position
+from mps_cli.postprocess.front import dambreak_errors, generic_curves
+from mps_cli.postprocess.rundir import load_run
+from mps_cli.postprocess.surface import surface_height
 from mps_cli.simulation import Simulation
 
-from .helpers import CASES, read_reference_csv
+from .helpers import CASES, DAMBREAK_VALIDATION, cached_run
 
 
 def run_recording(case, record, every=1):
@@ -28,12 +31,6 @@ def run_recording(case, record, every=1):
 
     Simulation(case, p, on_output=cb).run()
     return p, out
-
-
-def surface_height(x, y, l0):
-    """Median over bins 2 l0 wide of the highest particle: the free-surface elevation (m), blind to lone splashes."""
-    bins = np.floor(x / (2 * l0)).astype(int)
-    return float(np.median([y[bins == b].max() for b in np.unique(bins)]))
 
 
 RHO, G, H, W = 1000.0, 9.81, 0.3, 0.4  # the hydrostatic case: water 0.3 m deep in a tank 0.4 m wide
@@ -81,29 +78,15 @@ def test_hydrostatic_surface_still(hydrostatic):
     assert max(r[3] for r in rec) < 0.06 * c  # rms speed of the fluid particles below 6% of sqrt(g H)
 
 
-def test_dambreak_front_against_martin_moyce():
-    case = load_case(CASES / "dambreak.toml", ["time.end_time=0.24"])
-    L = case.reference["column_width"]
-    l0 = case.spacing
-    scale = math.sqrt(2 * 9.81 / L)
-
-    def record(parts, t):
-        f = parts.kind == FLUID
-        # the fluid edge lies half a spacing beyond the last particle centre
-        return t * scale, (front_position(parts.position[f, 0], parts.position[f, 1], l0) + 0.5 * l0) / L
-
-    _, rec = run_recording(case, record)
-    T, Z = np.array(rec).T
+def test_dambreak_front_against_martin_moyce(tmp_path_factory):
+    run = load_run(cached_run(tmp_path_factory, CASES / "dambreak.toml", DAMBREAK_VALIDATION))
+    l0, L = run.l0, run.case.reference["column_width"]
+    c = generic_curves(run)  # front: attached particle furthest along the floor, + l0/2 (the fluid edge)
+    T, Z = c["T"], c["Z"]
+    assert T[-1] > 2.5  # the run covers the error window
     assert np.all(np.diff(Z) >= -0.5 * l0 / L), "front must not retreat"
-    mm = read_reference_csv("martin_moyce_1952_n2_2.csv", "lethe")
-    sel = (mm[:, 0] >= 0.4) & (mm[:, 0] <= 2.5)
-    err = np.mean(np.abs(np.interp(mm[sel, 0], T, Z) - mm[sel, 1]) / mm[sel, 1])
-    # gate-lift delay of the experiment: the simulated time shifted by +0.175 (MPS-NOTES.md)
-    err_shift = np.mean(np.abs(np.interp(mm[sel, 0] - 0.175, T, Z) - mm[sel, 1]) / mm[sel, 1])
-    ko = read_reference_csv("koshizuka_oka_1996_dambreak.csv", "mps")
-    sel_ko = (ko[:, 0] >= 0.4) & (ko[:, 0] <= 2.5)
-    err_ko = np.mean(np.abs(np.interp(ko[sel_ko, 0], T, Z) - ko[sel_ko, 1]) / ko[sel_ko, 1])
-    print(f"dam break l0 = L/20: mean |dZ|/Z vs Martin & Moyce {err:.3f} (T shifted +0.175: {err_shift:.3f}), "
-          f"vs Koshizuka & Oka MPS {err_ko:.3f}")
-    assert err <= 0.10  # issue "The core": at most 10% over T in [0.4, 2.5], no time shift
-    assert err_ko <= 0.10
+    e = dambreak_errors(T, Z)  # mean |dZ|/Z over T in [0.4, 2.5]
+    print(f"dam break l0 = L/20: mean |dZ|/Z vs Martin & Moyce {e['error_martin_moyce']:.3f} "
+          f"(T shifted +0.175: {e['error_martin_moyce_shifted']:.3f}), vs Koshizuka & Oka MPS {e['error_koshizuka_oka']:.3f}")
+    assert e["error_martin_moyce"] <= 0.10  # issue "The core": at most 10% over T in [0.4, 2.5], no time shift
+    assert e["error_koshizuka_oka"] <= 0.10

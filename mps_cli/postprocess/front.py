@@ -1,8 +1,35 @@
-"""Surge-front position of a collapsing fluid column (dam break)."""
+"""Front position and residual column height of a collapsing fluid (dam break), and generic curves.
+
+Definitions (used by ``mps postprocess`` and by the dam-break validation test):
+
+* front: the most advanced particle still attached to the bulk along the floor
+  (:func:`front_position`), plus l0/2 because the fluid edge lies half a spacing
+  beyond the last particle centre;
+* residual column height: the highest particle within 2 l0 of the wall behind
+  the column, plus l0/2, measured from the floor;
+* dam break (a case whose ``[reference]`` carries ``column_width`` L):
+  ``T = t sqrt(2 g / L)``, ``Z = (front - wall) / L``, ``H / L``; the error
+  against a reference curve is the mean of ``|Z(T_ref) - Z_ref| / Z_ref`` over
+  the reference points with T in [0.4, 2.5].
+"""
 
 from __future__ import annotations
 
+import csv
+import math
+from pathlib import Path
+
 import numpy as np
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+# reference curves shipped in mps_cli/data: (file, set) -> label
+DAMBREAK_REFERENCES = {
+    "martin_moyce": ("martin_moyce_1952_n2_2.csv", "lethe", "Martin & Moyce (1952), experiment"),
+    "koshizuka_oka": ("koshizuka_oka_1996_dambreak.csv", "mps", "Koshizuka & Oka (1996), MPS"),
+}
+ERROR_WINDOW = (0.4, 2.5)  # T range of the dam-break front error
+GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (MPS-NOTES)
 
 
 def front_position(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, band: float = 3.0, gap: float = 2.0) -> float:
@@ -17,3 +44,82 @@ def front_position(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, 
         return float("nan")
     jumps = np.nonzero(np.diff(sel) > gap * l0)[0]
     return float(sel[jumps[0]] if jumps.size else sel[-1])
+
+
+def fluid_edge(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, direction: float = 1.0) -> float:
+    """Front of the fluid edge (m): :func:`front_position` in the flow direction (+1: +x, -1: -x) plus l0/2."""
+    s = 1.0 if direction >= 0 else -1.0
+    return s * (front_position(s * x, y, l0, floor) + 0.5 * l0)
+
+
+def column_height(x: np.ndarray, y: np.ndarray, l0: float, wall: float, floor: float = 0.0, direction: float = 1.0) -> float:
+    """Residual column height (m above the floor): highest particle within 2 l0 of `wall`, plus l0/2 (0 if none)."""
+    s = 1.0 if direction >= 0 else -1.0
+    near = s * (x - wall) < 2.0 * l0
+    return float(y[near].max() + 0.5 * l0 - floor) if near.any() else 0.0
+
+
+def generic_curves(run, material: str | None = None, direction: float | None = None) -> dict[str, np.ndarray]:
+    """Curves against time for any run: front (m), column height (m), kinetic energy, max speed (m/s).
+
+    Kinetic energy sum(rho l0^d |u|^2 / 2) of the fluid particles (J per metre of depth in 2D).
+    `material` and `direction` default to the case's [postprocess] material and flow_direction (+1).
+    """
+    case = run.case
+    pp = case.postprocess
+    material = material if material is not None else pp.get("material")
+    direction = float(direction if direction is not None else pp.get("flow_direction", 1.0))
+    mask = run.material_mask(material)
+    fluid = run.fluid
+    l0, d = run.l0, case.dimension
+    floor = case.tank.min[-1]
+    wall = case.tank.min[0] if direction >= 0 else case.tank.max[0]
+    rho = np.array([m.density for m in case.materials])[np.where(fluid, run.material, 0)]
+    mass = np.where(fluid, rho * l0**d, 0.0)
+    front, height, ke, vmax = [], [], [], []
+    for i in range(len(run.times)):
+        p, u = run.position[i], run.velocity[i]
+        front.append(fluid_edge(p[mask, 0], p[mask, -1], l0, floor, direction))
+        height.append(column_height(p[mask, 0], p[mask, -1], l0, wall, floor, direction))
+        u2 = (u[fluid] ** 2).sum(axis=1)
+        ke.append(0.5 * float((mass[fluid] * u2).sum()))
+        vmax.append(float(np.sqrt(u2.max())) if u2.size else 0.0)
+    out = {"time": run.times.copy(), "front": np.array(front), "column_height": np.array(height),
+           "kinetic_energy": np.array(ke), "max_speed": np.array(vmax)}
+    L = case.reference.get("column_width")
+    if L:
+        g = math.sqrt(sum(c * c for c in case.gravity))
+        out["T"] = run.times * math.sqrt(2.0 * g / L)
+        out["Z"] = direction * (out["front"] - wall) / L
+        out["H_over_L"] = out["column_height"] / L
+    return out
+
+
+def reference_curve(name: str, set_name: str | None = None) -> np.ndarray:
+    """(T, value) pairs from a CSV in mps_cli/data (lines starting with # are comments)."""
+    with open(DATA / name) as fh:
+        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    if set_name is not None:
+        rows = [r for r in rows if r["set"] == set_name]
+    return np.array([(float(r["T"]), float(r["Z"] if "Z" in r else r["H"])) for r in rows])
+
+
+def front_error(T: np.ndarray, Z: np.ndarray, ref: np.ndarray, window=ERROR_WINDOW, shift: float = 0.0) -> float:
+    """Mean |Z(T_ref - shift) - Z_ref| / Z_ref over the reference points with T_ref in `window`
+    (and T_ref - shift within the simulated range; NaN if none)."""
+    tr = ref[:, 0] - shift
+    sel = (ref[:, 0] >= window[0]) & (ref[:, 0] <= window[1]) & (tr >= T.min() - 1e-9) & (tr <= T.max() + 1e-9)
+    if not sel.any():
+        return float("nan")
+    return float(np.mean(np.abs(np.interp(tr[sel], T, Z) - ref[sel, 1]) / ref[sel, 1]))
+
+
+def dambreak_errors(T: np.ndarray, Z: np.ndarray) -> dict[str, float]:
+    """Front errors against Martin & Moyce (also with the +0.175 gate shift) and Koshizuka & Oka."""
+    mm = reference_curve(*DAMBREAK_REFERENCES["martin_moyce"][:2])
+    ko = reference_curve(*DAMBREAK_REFERENCES["koshizuka_oka"][:2])
+    return {
+        "error_martin_moyce": front_error(T, Z, mm),
+        "error_martin_moyce_shifted": front_error(T, Z, mm, shift=GATE_SHIFT),
+        "error_koshizuka_oka": front_error(T, Z, ko),
+    }

@@ -1,0 +1,219 @@
+"""Figures (matplotlib, headless: Figure objects rendered by the Agg canvas, no pyplot state)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import EllipseCollection
+from matplotlib.figure import Figure
+
+from .front import DAMBREAK_REFERENCES, reference_curve
+from .lateral import LateralConfig, experiment_curve
+
+MATERIAL_COLOURS = {"sand": "#c89b5a", "water": "#4a90d9"}
+OTHER_COLOURS = ["#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e"]
+WALL_COLOUR, DUMMY_COLOUR = "#555555", "#9a9a9a"
+DPI = 150
+
+
+def _save(fig: Figure, path: Path):
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=DPI)
+
+
+def _tlabel(t: float) -> str:
+    return f"t = {t:g} s"
+
+
+def plot_displacement(path: Path, res: dict, cfg: LateralConfig, reference: dict, title: str):
+    """Fig. 3a: surface horizontal displacement (m) against distance from the upstream end (m)."""
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    colours = ["C0", "C1", "C2", "C3", "C4", "C5"]
+    for k, (m, d) in enumerate(zip(res["metrics"], res["displacement"])):
+        c = colours[k % len(colours)]
+        ax.plot(res["distance"], d, "-", color=c, lw=1.3, label=f"this run, {_tlabel(m['time'])}")
+        if m["disp_a_paper"] is not None:
+            ax.plot([abs(cfg.x_a - cfg.upstream_end)], [m["disp_a_paper"]], "o", color=c, mfc="none", ms=8,
+                    label=f"paper's MPS at A, {_tlabel(m['time'])}")
+        if m["plateau_paper"] is not None:
+            w = [abs(cfg.x_a - cfg.upstream_end) - v for v in cfg.plateau_window]
+            ax.plot(w, [m["plateau_paper"]] * 2, ":", color=c, lw=2, label=f"paper's MPS plateau, {_tlabel(m['time'])}")
+    ex = experiment_curve(reference, cfg)
+    if ex is not None:
+        ax.plot(*ex, "k--", lw=2, label="experiment (values stated in the paper)")
+    ax.axvline(abs(cfg.x_a - cfg.upstream_end), color="0.5", lw=0.8)
+    ax.text(abs(cfg.x_a - cfg.upstream_end), ax.get_ylim()[1], " A", va="top", color="0.3")
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.set_xlabel("initial distance from the upstream end of the tank (m)")
+    ax.set_ylabel("surface horizontal displacement (m), + towards B")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def plot_profile(path: Path, res: dict, cfg: LateralConfig, reference: dict, title: str):
+    """Fig. 3b: ground-surface elevation (m) against distance from the upstream end (m), initial and per time."""
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    dist = np.abs(res["profile_x"] - cfg.upstream_end)
+    ax.plot(dist, res["profile"][0], "k--", lw=1.2, label="before flow (t = 0)")
+    for k, (m, h) in enumerate(zip(res["metrics"], res["profile"][1:])):
+        ax.plot(dist, h, "-", color=f"C{k}", lw=1.3, label=f"this run, {_tlabel(m['time'])}"
+                f" (slope behind A {m['slope']:.1f} deg)")
+    # reference slopes drawn over the slope window, from the last profile's height at its upstream edge
+    da = abs(cfg.x_a - cfg.upstream_end)
+    d0, d1 = da - cfg.slope_window[1], da - cfg.slope_window[0]
+    last = res["profile"][-1]
+    good = ~np.isnan(last)
+    if good.any():
+        x1 = cfg.x_a - cfg.flow_direction * cfg.slope_window[1]  # upstream edge of the slope window
+        h1 = float(np.interp(x1, res["profile_x"][good], last[good]))
+        for ang, lab, st in ((reference.get("experiment", {}).get("residual_slope_deg"), "experiment's residual slope", "k:"),
+                             (reference.get("paper_mps", {}).get("slope_deg_at_1s"), "paper's MPS slope at 1.0 s", "m:")):
+            if isinstance(ang, (int, float)):
+                ax.plot([d0, d1], [h1, h1 - math.tan(math.radians(ang)) * (d1 - d0)], st, lw=2, label=f"{lab} ({ang:g} deg)")
+    ax.axvline(da, color="0.5", lw=0.8)
+    ax.set_xlabel("distance from the upstream end of the tank (m)")
+    ax.set_ylabel("sand surface elevation (m)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def material_colours(names: list[str]) -> list[str]:
+    out, k = [], 0
+    for n in names:
+        if n in MATERIAL_COLOURS:
+            out.append(MATERIAL_COLOURS[n])
+        else:
+            out.append(OTHER_COLOURS[k % len(OTHER_COLOURS)])
+            k += 1
+    return out
+
+
+def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
+    """Fig. 2: particles as discs of diameter l0 at snapshot i, coloured by material, pressure (Pa) or speed (m/s)."""
+    p = run.position[i]
+    case = run.case
+    lo = np.array(case.tank.min[:2]) - (case.tank.wall_rows + 0.5) * run.l0
+    hi = np.array(case.tank.max[:2]) + (case.tank.wall_rows + 0.5) * run.l0
+    if case.tank.open_top:
+        hi[1] = max(case.tank.max[1], float(p[:, 1].max())) + run.l0
+    width = 10.0
+    height = min(12.0, max(2.5, width * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 1.0))
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot()
+    fluid = run.fluid
+    walls = ~fluid
+    wcol = np.where(run.kind[walls] == 1, WALL_COLOUR, DUMMY_COLOUR)
+
+    def discs(sel, colours=None, values=None, cmap=None, vmin=None, vmax=None):
+        n = int(sel.sum())
+        ec = EllipseCollection(np.full(n, run.l0), np.full(n, run.l0), np.zeros(n), units="xy",
+                               offsets=p[sel, :2], offset_transform=ax.transData, linewidths=0)
+        if values is not None:
+            ec.set_array(values)
+            ec.set_cmap(cmap)
+            ec.set_clim(vmin, vmax)
+        else:
+            ec.set_facecolor(colours)
+        ax.add_collection(ec)
+        return ec
+
+    discs(walls, colours=wcol)
+    if colour_by == "material":
+        cols = np.array(material_colours(run.material_names))[run.material[fluid]]
+        discs(fluid, colours=cols)
+        from matplotlib.patches import Patch
+
+        handles = [Patch(color=c, label=n) for n, c in zip(run.material_names, material_colours(run.material_names))]
+        handles.append(Patch(color=WALL_COLOUR, label="wall"))
+        ax.legend(handles=handles, fontsize=7, loc="upper right")
+    else:
+        if colour_by == "pressure":
+            v, label = run.pressure(i)[fluid], "pressure (Pa)"
+        else:
+            v, label = np.sqrt((run.velocity[i][fluid] ** 2).sum(axis=1)), "speed (m/s)"
+        vmin, vmax = 0.0, float(np.percentile(v, 99.5)) if v.size else 1.0
+        ec = discs(fluid, values=v, cmap="viridis", vmin=vmin, vmax=max(vmax, 1e-12))
+        fig.colorbar(ec, ax=ax, label=label, shrink=0.8)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    _save(fig, path)
+
+
+def plot_curves(path: Path, curves_by_run: dict[str, dict], title: str):
+    """Front, residual column height, kinetic energy and max speed against time, one line per run."""
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    axs = fig.subplots(2, 2).ravel()
+    spec = [("front", "front position x (m)"), ("column_height", "residual column height (m)"),
+            ("kinetic_energy", "kinetic energy (J/m in 2D)"), ("max_speed", "max particle speed (m/s)")]
+    for ax, (k, lab) in zip(axs, spec):
+        for name, c in curves_by_run.items():
+            ax.plot(c["time"], c[k], "-", lw=1.2, label=name)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    if len(curves_by_run) > 1:
+        axs[0].legend(fontsize=7)
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def plot_dambreak(path: Path, curves_by_run: dict[str, dict], title: str):
+    """Dam break: Z = front / L and H / L against T = t sqrt(2 g / L), beside the reference data."""
+    fig = Figure(figsize=(10, 4.2), layout="constrained")
+    az, ah = fig.subplots(1, 2)
+    for name, c in curves_by_run.items():
+        lab = name if len(curves_by_run) > 1 else "this run"
+        az.plot(c["T"], c["Z"], "-", lw=1.3, label=lab)
+        ah.plot(c["T"], c["H_over_L"], "-", lw=1.3, label=lab)
+    for key, mk in (("martin_moyce", "ks"), ("koshizuka_oka", "r^")):
+        fname, set_name, label = DAMBREAK_REFERENCES[key]
+        ref = reference_curve(fname, set_name)
+        az.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=label)
+    az.set_xlabel("T = t sqrt(2g/L)")
+    az.set_ylabel("Z = front / L")
+    ah.set_xlabel("T = t sqrt(2g/L)")
+    ah.set_ylabel("H / L (residual column height)")
+    for ax in (az, ah):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def plot_compare_lateral(path: Path, results: dict[str, tuple], times: list[float], title: str):
+    """Displacement curves (top, one panel per time) and surface profiles (bottom) of several runs."""
+    n = max(1, len(times))
+    fig = Figure(figsize=(4.2 * n, 7), layout="constrained")
+    axs = fig.subplots(2, n, squeeze=False)
+    for name, (res, cfg) in results.items():
+        for k, t in enumerate(times):
+            m = [j for j, mm in enumerate(res["metrics"]) if abs(mm["time"] - t) < 1e-6]
+            if not m:
+                continue
+            j = m[0]
+            axs[0, k].plot(res["distance"], res["displacement"][j], lw=1.1, label=name)
+            axs[1, k].plot(np.abs(res["profile_x"] - cfg.upstream_end), res["profile"][j + 1], lw=1.1, label=name)
+    for k, t in enumerate(times):
+        axs[0, k].set_title(_tlabel(t))
+        axs[0, k].set_xlabel("initial distance from upstream end (m)")
+        axs[1, k].set_xlabel("distance from upstream end (m)")
+        axs[0, k].grid(alpha=0.3)
+        axs[1, k].grid(alpha=0.3)
+    axs[0, 0].set_ylabel("surface displacement (m)")
+    axs[1, 0].set_ylabel("sand surface elevation (m)")
+    axs[0, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    _save(fig, path)

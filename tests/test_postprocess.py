@@ -1,0 +1,219 @@
+"""`mps postprocess`: synthetic run directories with known answers, the dam-break front, bad run directories."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import tomli_w
+from click.testing import CliRunner
+
+from mps_cli.case import case_to_dict, parse_case
+from mps_cli.cli import main
+from mps_cli.operators import FLUID
+from mps_cli.particles import build_particles
+from mps_cli.postprocess.front import dambreak_errors, generic_curves
+from mps_cli.postprocess.report import compare_runs, postprocess_run
+from mps_cli.postprocess.rundir import PostprocessError, load_run
+
+from .helpers import CASES, DAMBREAK_VALIDATION, cached_run
+
+L0 = 0.01
+XA = 0.3  # boundary A (m)
+
+
+def lateral_raw(name="synthetic", nu=1e-2, times=(0.5,)):
+    """A small lateral-spreading case: sand from A (x = 0.3 m) to the upstream end (x = 1.0 m), 0.2 m thick."""
+    return {
+        "case": {"name": name, "description": "synthetic lateral spreading"},
+        "particles": {"spacing": L0},
+        "physics": {"gravity": [0.0, -9.8]},
+        "materials": {"sand": {"density": 1900.0, "kinematic_viscosity": nu}},
+        "fluid": [{"material": "sand", "min": [XA, 0.0], "max": [1.0, 0.2]}],
+        "tank": {"min": [0.0, 0.0], "max": [1.0, 0.4]},
+        "time": {"end_time": max(times), "step": 1e-3, "output_interval": 0.1},
+        "postprocess": {"times": list(times), "boundary_a": XA, "upstream_end": 1.0, "flow_direction": -1, "material": "sand"},
+        "reference": {"paper_mps": {"times": [0.5], "displacement_at_boundary_a": [0.05]},
+                      "experiment": {"displacement_at_boundary_a": 0.1, "displacement_far_field": 0.02,
+                                     "slope_length": 0.3, "residual_slope_deg": 25.0}},
+    }
+
+
+def write_run(path: Path, raw: dict, snapshots, command=None, completed=True):
+    """A run directory laid out as `mps run` writes it (README, Output layout), written directly with h5py;
+    snapshots: [(time s, position (N, dim) m, velocity (N, dim) m/s or None)]."""
+    case = parse_case(raw, "synthetic")
+    p = build_particles(case)
+    path.mkdir(parents=True)
+    (path / "case.toml").write_text(tomli_w.dumps(case_to_dict(case)))
+    (path / "run.json").write_text(json.dumps({"completed": completed, "status": "completed" if completed else "failed",
+                                               "command": command or ["mps", "run", "x.toml"], "wall_seconds": 1.0}))
+    with h5py.File(path / "particles.h5", "w") as f:
+        f["particles/material"] = p.material.astype(np.int32)
+        f["particles/kind"] = p.kind.astype(np.int8)
+        f["particles"].attrs["material_names"] = np.array(case.material_names, dtype=h5py.string_dtype())
+        for k, (t, pos, vel) in enumerate(snapshots):
+            g = f.create_group(f"snapshots/{k:06d}")
+            g.attrs.update({"time": t, "step": k, "status": "ok"})
+            g["position"] = pos
+            g["velocity"] = np.zeros_like(pos) if vel is None else vel
+            g["pressure"] = np.zeros(p.n)
+    return p
+
+
+def translated_run(path, shift, raw=None, command=None):
+    """The sand block translated towards B (-x) by `shift` m at t = 0.5 s."""
+    raw = raw or lateral_raw()
+    p = build_particles(parse_case(raw, "synthetic"))
+    moved = p.position.copy()
+    moved[p.kind == FLUID, 0] -= shift
+    write_run(path, raw, [(0.0, p.position, None), (0.5, moved, None)], command=command)
+
+
+def test_rigid_translation_gives_exactly_that_displacement(tmp_path):
+    translated_run(tmp_path / "run", 0.037)
+    summary = postprocess_run(tmp_path / "run", echo=None)
+    m = summary["lateral"]["metrics"][0]
+    assert m["time"] == 0.5
+    assert m["disp_a"] == pytest.approx(0.037, abs=1e-12)
+    assert m["plateau"] == pytest.approx(0.037, abs=1e-12)
+    assert m["disp_a_paper"] == 0.05 and m["disp_a_diff_paper"] == pytest.approx(-0.013)
+    assert m["disp_a_experiment"] == 0.1 and m["plateau_experiment"] == 0.02
+    with open(tmp_path / "run" / "post" / "displacement.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 70  # the top row of a 0.7 m wide block
+    assert all(abs(float(r["displacement_m_t=0.5"]) - 0.037) < 1e-6 for r in rows)
+    assert float(rows[0]["distance_from_upstream_m"]) == pytest.approx(0.695)  # the particle at A, 1.0 - 0.305 m
+    for f in ("displacement.png", "profile.png", "profile.csv", "curves.csv", "curves.png", "particles_t0.5_material.png"):
+        assert (tmp_path / "run" / "post" / f).is_file(), f
+
+
+def test_planted_20_degree_slope_is_found(tmp_path):
+    raw = lateral_raw()
+    p = build_particles(parse_case(raw, "synthetic"))
+    sand = p.kind == FLUID
+    x, y = p.position[sand, 0], p.position[sand, 1]
+    y_top = y.max()
+    # surface: flat at y_top far behind A, falling at 20 degrees over the 0.3 m behind A
+    target = y_top - math.tan(math.radians(20.0)) * np.clip(XA + 0.3 - x, 0.0, None)
+    moved = p.position.copy()
+    moved[sand, 1] = y - (y_top - target) * (y / y_top)  # columns squeezed so their top particle is on the surface
+    lone = np.argmin(np.hypot(moved[:, 0] - 0.455, moved[:, 1] - 0.3) + 10 * (p.kind != FLUID))
+    moved[lone, 1] += 0.05  # a sand particle thrown up into the water: not part of the surface
+    write_run(tmp_path / "run", raw, [(0.0, p.position, None), (0.5, moved, None)])
+    summary = postprocess_run(tmp_path / "run", out=tmp_path / "post", echo=None, plots=False)
+    m = summary["lateral"]["metrics"][0]
+    print(f"planted 20 deg slope: measured {m['slope']:.2f} deg")
+    assert abs(m["slope"] - 20.0) <= 1.0
+    assert m["slope_experiment"] == 25.0 and m["slope_diff_experiment"] == pytest.approx(m["slope"] - 25.0)
+    assert abs(m["disp_a"]) < 1e-12  # nothing moved horizontally
+
+
+def test_front_of_a_planted_block_is_found(tmp_path):
+    raw = {
+        "case": {"name": "block", "description": "planted block"}, "particles": {"spacing": L0}, "physics": {"gravity": [0.0, -9.81]},
+        "materials": {"water": {"density": 1000.0, "kinematic_viscosity": 1e-6}},
+        "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [0.2, 0.1]}],
+        "tank": {"min": [0.0, 0.0], "max": [0.6, 0.3]},
+        "time": {"end_time": 0.1, "step": 1e-3, "output_interval": 0.1},
+    }
+    p = build_particles(parse_case(raw, "block"))
+    f = np.nonzero(p.kind == FLUID)[0]
+    moved = p.position.copy()
+    moved[f, 0] += 0.1  # the block slides 0.1 m: its edge from 0.2 to 0.3 m
+    moved[f[-1]] = [0.45, 0.005]  # a lone spray particle ahead of the front (the top-right one) is ignored
+    vel = np.zeros_like(moved)
+    vel[f, 0] = 2.0
+    write_run(tmp_path / "run", raw, [(0.0, p.position, None), (0.1, moved, vel)])
+    run = load_run(tmp_path / "run")
+    c = generic_curves(run)
+    assert c["front"] == pytest.approx([0.2, 0.3], abs=1e-12)
+    assert c["column_height"] == pytest.approx([0.1, 0.0], abs=1e-12)  # nothing left at the wall after the slide
+    assert c["kinetic_energy"][1] == pytest.approx(0.5 * 1000 * L0**2 * 4.0 * len(f))  # J/m
+    assert c["max_speed"][1] == pytest.approx(2.0)
+    res = CliRunner().invoke(main, ["postprocess", str(tmp_path / "run"), "--times", "0.1", "--colour", "speed"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "run" / "post" / "particles_t0.1_speed.png").is_file()
+    with open(tmp_path / "run" / "post" / "curves.csv") as fh:
+        assert [float(r["front_m"]) for r in csv.DictReader(fh)] == pytest.approx([0.2, 0.3])
+
+
+def test_dambreak_front_is_the_validation_one(tmp_path_factory, tmp_path):
+    """`mps postprocess` reports exactly the front curve and errors that test_validation checks."""
+    run_dir = cached_run(tmp_path_factory, CASES / "dambreak.toml", DAMBREAK_VALIDATION)
+    res = CliRunner().invoke(main, ["postprocess", str(run_dir), "--out", str(tmp_path), "--times", "0,0.24"])
+    assert res.exit_code == 0, res.output
+    assert "Martin & Moyce" in res.output
+    c = generic_curves(load_run(run_dir))
+    with open(tmp_path / "curves.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert np.allclose([float(r["Z"]) for r in rows], c["Z"], rtol=1e-5)
+    assert np.allclose([float(r["T"]) for r in rows], c["T"], rtol=1e-5)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for k, v in dambreak_errors(c["T"], c["Z"]).items():
+        assert summary["dambreak"][k] == pytest.approx(v)
+    assert (tmp_path / "dambreak.png").is_file() and (tmp_path / "particles_t0.24_material.png").is_file()
+
+
+def test_compare_writes_one_row_per_run_with_its_varied_parameter(tmp_path):
+    for k, (nu, shift) in enumerate([(1e-2, 0.02), (3e-3, 0.05)]):
+        translated_run(tmp_path / f"nu{k}", shift, raw=lateral_raw(nu=nu),
+                       command=["mps", "run", "x.toml", "--set", f"materials.sand.kinematic_viscosity={nu}"])
+    rows = compare_runs([tmp_path / "nu0", tmp_path / "nu1"], out=tmp_path / "cmp", echo=None)
+    assert len(rows) == 2
+    with open(tmp_path / "cmp" / "compare.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert [r["run"] for r in table] == ["nu0", "nu1"]
+    assert [float(r["materials.sand.kinematic_viscosity"]) for r in table] == [1e-2, 3e-3]
+    assert [float(r["disp_a_m_t=0.5"]) for r in table] == pytest.approx([0.02, 0.05])
+    assert [r["completed"] for r in table] == ["true", "true"]
+    assert "plateau_m_t=0.5" in table[0] and "slope_deg_t=0.5" in table[0]
+    assert (tmp_path / "cmp" / "compare_lateral.png").is_file() and (tmp_path / "cmp" / "compare_curves.png").is_file()
+    res = CliRunner().invoke(main, ["postprocess", "--compare", str(tmp_path / "nu0"), str(tmp_path / "nu1"), "--no-plots"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "compare" / "compare.csv").is_file()  # default: beside the runs
+
+
+@pytest.fixture
+def good_run(tmp_path):
+    translated_run(tmp_path / "run", 0.01)
+    return tmp_path / "run"
+
+
+def _error_line(args):
+    res = CliRunner().invoke(main, ["postprocess", *args])
+    assert res.exit_code != 0
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    return lines[0]
+
+
+def test_missing_file_is_a_clear_error(good_run):
+    (good_run / "run.json").unlink()
+    assert "run.json is missing" in _error_line([str(good_run)])
+    assert "does not exist" in _error_line([str(good_run.parent / "nowhere")])
+
+
+def test_truncated_hdf5_is_a_clear_error(good_run):
+    h5 = good_run / "particles.h5"
+    h5.write_bytes(h5.read_bytes()[: h5.stat().st_size // 2])
+    assert "particles.h5" in _error_line([str(good_run)])
+    with pytest.raises(PostprocessError):
+        load_run(good_run)
+
+
+def test_time_past_the_end_is_a_clear_error(good_run):
+    assert "past the end of the run" in _error_line([str(good_run), "--times", "0.5,3"])
+
+
+def test_bad_run_directory_prints_no_traceback(good_run):
+    (good_run / "particles.h5").write_bytes(b"not an hdf5 file")
+    proc = subprocess.run([sys.executable, "-m", "mps_cli.cli", "postprocess", str(good_run)], capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
