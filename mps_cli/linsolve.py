@@ -17,6 +17,7 @@ Iterative solvers start from the previous pressure (warm start) and stop at
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -220,7 +221,11 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     lc = nl - 1
     bc = bv[vo[lc]: vo[lc] + n[lc]]
     xc = xv[vo[lc]: vo[lc] + n[lc]]
-    xc[:] = coarse_inv @ bc
+    for i in range(n[lc]):  # dense coarsest solve (a plain loop: no BLAS threads in the cycle)
+        acc = 0.0
+        for j in range(n[lc]):
+            acc += coarse_inv[i, j] * bc[j]
+        xc[i] = acc
     for l in range(nl - 2, -1, -1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
@@ -314,25 +319,36 @@ def _flatten(mats, n_rows):
             cat(val_parts, np.float64), np.array(no, dtype=np.int64))
 
 
-def _jacobi_weight(A, inv_d):
+def _jacobi_weight(A, inv_d, power_iterations=12):
     """omega = 4 / (3 rho(D^-1 A)), the usual weight of a Jacobi smoother in smoothed aggregation.
 
-    rho is estimated by pyamg (Lanczos) on the symmetric D^-1/2 A D^-1/2.
+    rho is estimated by a few power iterations and capped by Gershgorin's
+    bound max_i sum_j |a_ij| / a_ii. The Jacobi sweep converges for
+    omega rho < 2, so the estimate may fall short of rho by a third before
+    the smoother diverges; twelve power steps are far closer than that.
     """
-    from pyamg.util.linalg import approximate_spectral_radius
-
-    s = sp.diags(np.sqrt(inv_d))
-    rho = approximate_spectral_radius((s @ A @ s).tocsr(), symmetric=True)
-    return 4.0 / (3.0 * max(float(rho), 1e-12))
+    gershgorin = float((np.asarray(abs(A).sum(axis=1)).ravel() * inv_d).max())
+    v = np.random.default_rng(0).random(A.shape[0])
+    rho = gershgorin
+    for _ in range(power_iterations):
+        w = inv_d * (A @ v)
+        nw, nv = np.linalg.norm(w), np.linalg.norm(v)
+        if nw == 0.0 or nv == 0.0:
+            break
+        rho = nw / nv
+        v = w / nw
+    return 4.0 / (3.0 * max(min(rho, gershgorin), 1e-12))
 
 
 class AMGCG(LinearSolver):
     """CG preconditioned by a smoothed-aggregation V-cycle (setup: pyamg; cycle and CG: numba).
 
     The hierarchy is set up once and reused while the particles move: the fine
-    level always uses the current matrix, the coarse levels the last setup.
-    It is rebuilt when the iteration count exceeds twice that of the first
-    solve after the last setup plus 10 (the coarse levels have gone stale), or
+    level always uses the current matrix, the coarse levels the last setup, so
+    the preconditioner slowly goes stale and the iteration count creeps up.
+    It is rebuilt by an amortised rule: once the time spent on iterations
+    beyond those of the first solve after the setup exceeds the time the setup
+    took (the "ski rental" rule, within a factor 2 of the best schedule), or
     when the matrix size changes.
     """
 
@@ -344,11 +360,14 @@ class AMGCG(LinearSolver):
         self._h = None
         self._shape = None
         self._base_iterations = None
+        self._setup_seconds = 0.0
+        self._excess_seconds = 0.0
         self.setups = 0
 
     def _build(self, A):
         import pyamg
 
+        t0 = time.perf_counter()
         ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric")
         mats = [lv.A.tocsr() for lv in ml.levels]
         n = np.array([M.shape[0] for M in mats], dtype=np.int64)
@@ -371,18 +390,23 @@ class AMGCG(LinearSolver):
                    *_flatten(Rs, n[1:]), np.ascontiguousarray(coarse_inv))
         self._shape = A.shape
         self._base_iterations = None
+        self._excess_seconds = 0.0
+        self._setup_seconds = time.perf_counter() - t0
         self.setups += 1
 
     def solve(self, A, b, x0):
         if self._h is None or self._shape != A.shape:
             self._build(A)
-        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance,
-                              self.max_iterations, *self._h)
+        t0 = time.perf_counter()
+        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations, *self._h)
+        seconds = time.perf_counter() - t0
         it = int(it)
         if self._base_iterations is None:
             self._base_iterations = max(it, 1)
-        elif it > 2 * self._base_iterations + 10:
-            self._h = None  # stale hierarchy: rebuild on the next call
+        elif it > self._base_iterations:
+            self._excess_seconds += seconds * (it - self._base_iterations) / it
+            if self._excess_seconds > self._setup_seconds:
+                self._h = None  # stale hierarchy: rebuild on the next call
         return x, it, float(res)
 
 
