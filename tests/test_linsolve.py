@@ -1,0 +1,88 @@
+"""The linear solvers of the pressure equation: each one against the direct solve, and each one on a validation case."""
+
+import numpy as np
+import pytest
+
+from mps_cli.case import load_case
+from mps_cli.linsolve import SOLVERS, make_solver
+from mps_cli.operators import FLUID
+from mps_cli.particles import build_particles
+from mps_cli.simulation import Simulation
+from mps_cli.stepper import Stepper
+
+from .helpers import CASES
+
+
+def captured_system(case, steps=20):
+    """The PPE (A, b, x0) of the last of `steps` steps of a case."""
+    p = build_particles(case)
+    st = Stepper(case, p)
+    seen = {}
+    solve = st.solver.solve
+
+    def grab(A, b, x0):
+        seen["system"] = (A, b, x0)
+        return solve(A, b, x0)
+
+    st.solver.solve = grab
+    for _ in range(steps):
+        st.step(p, case.time.step)
+    return seen["system"]
+
+
+@pytest.fixture(scope="module")
+def system():
+    case = load_case(CASES / "hamada1998.toml", ["particles.spacing=0.02"])  # two materials, 2.4k unknowns
+    return captured_system(case)
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_solver_matches_direct_solution(system, name):
+    A, b, x0 = system
+    ref = np.linalg.solve(A.toarray(), b)  # dense LU: the exact answer to round-off
+    x, it, res = make_solver(name, 1e-10, 5000).solve(A, b, x0)
+    assert res <= 1e-9
+    # relative error bound: residual 1e-10 times a condition number well under 1e4 for this matrix
+    assert np.abs(x - ref).max() <= 1e-6 * np.abs(ref).max()
+
+
+def test_amg_with_several_levels(system):
+    """A small coarsest level forces a 3+ level hierarchy: the V-cycle recursion is exercised."""
+    A, b, x0 = system
+    s = make_solver("amg", 1e-10, 500)
+    s.max_coarse = 20
+    x, it, res = s.solve(A, b, np.zeros_like(b))
+    assert len(s._h[0]) >= 3
+    assert res <= 1e-10
+    ref = np.linalg.solve(A.toarray(), b)
+    assert np.abs(x - ref).max() <= 1e-6 * np.abs(ref).max()
+    assert it < 60  # Jacobi-CG needs several hundred here; multigrid must do far better
+
+
+def hydrostatic_state(name, end_time):
+    case = load_case(CASES / "hydrostatic.toml", [f"time.end_time={end_time}", f"time.output_interval={end_time}",
+                                                   f"solver.linear_solver={name!r}", "solver.tolerance=1e-10"])
+    p = build_particles(case)
+    Simulation(case, p).run()
+    return p
+
+
+@pytest.fixture(scope="module")
+def hydrostatic_direct():
+    return hydrostatic_state("direct", 0.1)
+
+
+@pytest.mark.parametrize("name", sorted(set(SOLVERS) - {"direct"}))
+def test_every_solver_follows_the_direct_solution(name, hydrostatic_direct):
+    """Hydrostatic tank (cases/hydrostatic.toml), 100 steps: each iterative solver gives the direct solver's particles.
+
+    Over longer runs the trajectories part (particle noise amplifies the
+    1e-10 solver differences), so the comparison is made early; the pressure
+    against rho g h is checked over the long run in test_validation.py.
+    """
+    ref = hydrostatic_direct
+    p = hydrostatic_state(name, 0.1)
+    f = p.kind == FLUID
+    assert np.abs(p.position - ref.position)[f].max() <= 1e-9  # m, against l0 = 1e-2 m
+    scale = np.abs(ref.pressure).max()
+    assert np.abs(p.pressure - ref.pressure).max() <= 1e-6 * scale
