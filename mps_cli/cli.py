@@ -94,5 +94,9 @@ from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; it
 
 main.add_command(postprocess)
 
+from .sweep import sweep  # noqa: E402  (mps sweep; its work is in mps_cli/sweep.py)
+
+main.add_command(sweep)
+
 if __name__ == "__main__":  # pragma: no cover
     main()
