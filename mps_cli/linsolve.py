@@ -104,13 +104,17 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
 
 
 def unsigned_csr(A: sp.csr_matrix):
-    """(indptr uint64, indices uint32, data) of a CSR matrix for the numba kernels.
+    """(indptr, indices, data) of a CSR matrix, the index arrays viewed as unsigned, for the numba kernels.
 
     Unsigned indices spare numba its negative-index wraparound test in the
     inner loops: the SpMV runs about twice as fast (0.10 vs 0.21 ms at 220k
-    nonzeros, one thread).
+    nonzeros, one thread). The column indices are reinterpreted in place (a
+    view, no copy: CSR indices are never negative); the row pointers (N + 1
+    entries) are always uint64, the type the AMG hierarchy uses too.
     """
-    return A.indptr.astype(np.uint64), A.indices.astype(np.uint32), A.data
+    indptr = A.indptr.view(np.uint64) if A.indptr.dtype == np.int64 else A.indptr.astype(np.uint64)
+    indices = A.indices.view(np.uint32) if A.indices.dtype == np.int32 else A.indices.astype(np.uint32)
+    return indptr, indices, A.data
 
 
 class LinearSolver:
