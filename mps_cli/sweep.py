@@ -168,6 +168,18 @@ def run_one(case_file: str, run_dir: str, overrides: list[str], log_file: str, t
             "exit_code": rc, "wall_s": wall, "host": host, "error": err}
 
 
+def _collect(futs: dict, dask_completed, sweep_dir: Path):
+    """(spec, record) of each Dask future as it finishes; a task that died (worker lost, ...) is an error record."""
+    for f in dask_completed(list(futs)):
+        s = futs[f]
+        try:
+            rec = f.result()
+        except Exception as exc:
+            rec = {"run_dir": str(sweep_dir / s.name), "status": "error", "exit_code": -1, "wall_s": 0.0,
+                   "host": "?", "error": f"dask task failed: {type(exc).__name__}: {exc}"}
+        yield s, rec
+
+
 def _log_row(path: Path, keys: list[str], spec: RunSpec, rec: dict):
     """Append one line to sweep_log.csv (header on first use)."""
     new = not path.exists()
@@ -223,10 +235,13 @@ def run_sweep(case_file, param_specs: list[str], sweep_dir, executor: str = "loc
 
     if executor == "local":
         def submit_all():
-            with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
+            pool = ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+            try:
                 futs = {pool.submit(run_one, *args(s)): s for s in specs}
                 for f in as_completed(futs):
                     yield futs[f], f.result()
+            finally:  # on Ctrl-C: start no further run (the running ones get the signal themselves)
+                pool.shutdown(wait=True, cancel_futures=True)
     else:
         def submit_all():
             try:
@@ -241,14 +256,10 @@ def run_sweep(case_file, param_specs: list[str], sweep_dir, executor: str = "loc
             with client:
                 futs = {client.submit(run_one, *args(s), key=f"mps-run-{s.name}-{time.time_ns()}", pure=False): s
                         for s in specs}
-                for f in dask_completed(list(futs)):
-                    s = futs[f]
-                    try:
-                        rec = f.result()
-                    except Exception as exc:  # the task itself died (worker lost, ...): record it, go on
-                        rec = {"run_dir": str(sweep_dir / s.name), "status": "error", "exit_code": -1, "wall_s": 0.0,
-                               "host": "?", "error": f"dask task failed: {type(exc).__name__}: {exc}"}
-                    yield s, rec
+                try:
+                    yield from _collect(futs, dask_completed, sweep_dir)
+                finally:  # on Ctrl-C: cancel the runs not yet started (started ones finish on their workers)
+                    client.cancel(list(futs))
 
     results = _execute(specs, submit_all, sweep_dir, keys, echo)
     records = [{"run": s.name, "params": dict(s.params), **results[s.name]} for s in specs]
