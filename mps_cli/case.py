@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -122,6 +123,7 @@ class Case:
 # Schema
 # --------------------------------------------------------------------------
 REQUIRED = object()
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,8 @@ DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "case": {
-        "name": Key("str"),
+        "name": Key("str", REQUIRED, lambda v: None if _NAME.fullmatch(v) else
+                    "must be a file name (letters, digits, '_', '-', '.'; it names the run directory)"),
         "dimension": Key("int", 2, lambda v: None if v in (2, 3) else "must be 2 or 3"),
         "description": Key("str", ""),
     },
@@ -291,12 +294,10 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
             ctx.fail(name, _suggest(name, TOP_LEVEL))
     if "case" not in raw:
         ctx.fail("case", "missing required table [case]")
-    dim_raw = raw["case"].get("dimension", 2) if isinstance(raw["case"], dict) else 2
-    dim = dim_raw if dim_raw in (2, 3) else 2
-    t = {name: _table(ctx, name, raw.get(name), keys, dim) for name, keys in SCHEMA.items()}
-    dim = t["case"]["dimension"]
+    dim = _table(ctx, "case", raw["case"], SCHEMA["case"], 2)["dimension"]
     if dim == 3:
         ctx.fail("case.dimension", "3D is not implemented yet; allowed: 2")
+    t = {name: _table(ctx, name, raw.get(name), keys, dim) for name, keys in SCHEMA.items()}
 
     # materials
     mats_raw = raw.get("materials")
@@ -324,6 +325,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     tk = t["tank"]
     if any(hi <= lo for lo, hi in zip(tk["min"], tk["max"])):
         ctx.fail("tank.max", "must be larger than tank.min in every direction")
+    _check_geometry(ctx, blocks, tk["min"], tk["max"], t["particles"]["spacing"])
     if tk["pressure_rows"] > tk["wall_rows"]:
         ctx.fail("tank.pressure_rows", f"must be <= tank.wall_rows ({tk['wall_rows']})")
     tank = Tank(tk["min"], tk["max"], tk["wall_rows"], tk["pressure_rows"], tk["open_top"])
@@ -368,6 +370,32 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     )
 
 
+def _fmt_vec(v) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+
+
+def _check_geometry(ctx: _Ctx, blocks, tmin, tmax, l0: float) -> None:
+    """Every fluid block holds particles, lies inside the tank and overlaps no other block."""
+    eps = 1e-6 * l0
+    axes = "xyz"
+    for i, b in enumerate(blocks):
+        for d, (lo, hi) in enumerate(zip(b.min, b.max)):
+            if round((hi - lo) / l0) < 1:
+                ctx.fail(f"fluid[{i}].max", f"the block is {hi - lo:g} m thick in {axes[d]}, less than half "
+                         f"particles.spacing = {l0:g} m, so it holds no particles")
+        if any(lo < a - eps for lo, a in zip(b.min, tmin)):
+            ctx.fail(f"fluid[{i}].min", f"{_fmt_vec(b.min)} lies outside the tank; allowed: >= tank.min = {_fmt_vec(tmin)}")
+        if any(hi > a + eps for hi, a in zip(b.max, tmax)):
+            ctx.fail(f"fluid[{i}].max", f"{_fmt_vec(b.max)} lies outside the tank; allowed: <= tank.max = {_fmt_vec(tmax)}")
+        for j in range(i):
+            o = blocks[j]
+            lo = [max(x, y) for x, y in zip(b.min, o.min)]
+            hi = [min(x, y) for x, y in zip(b.max, o.max)]
+            if all(h - l > eps for l, h in zip(lo, hi)):
+                ctx.fail(f"fluid[{i}]", f"overlaps fluid[{j}] in the box {_fmt_vec(lo)} .. {_fmt_vec(hi)}; "
+                         "blocks must not overlap (they may touch)")
+
+
 def required_wall_rows(pressure_rows: int, re_number_density: float) -> int:
     """Rows needed so the outermost pressure row sees a full lattice within re."""
     return pressure_rows + int(math.floor(re_number_density + 1e-9))
@@ -388,16 +416,22 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
         parts = path.split(".")
         for p in parts[:-1]:
             if p.startswith("fluid[") and p.endswith("]"):
+                if not p[6:-1].isdigit():
+                    raise CaseError(f"{source}: {path}: expected fluid[<index>] with an integer index, e.g. fluid[0]")
                 idx = int(p[6:-1])
                 node = node.setdefault("fluid", [])
-                if idx >= len(node):
+                if not isinstance(node, list) or idx >= len(node):
                     raise CaseError(f"{source}: {path}: fluid block {idx} does not exist")
                 node = node[idx]
+                if not isinstance(node, dict):
+                    raise CaseError(f"{source}: {path}: fluid[{idx}] is not a table")
                 continue
             nxt = node.setdefault(p, {})
             if not isinstance(nxt, dict):
                 raise CaseError(f"{source}: {path}: {p} is not a table")
             node = nxt
+        if not parts[-1]:
+            raise CaseError(f"{source}: {item!r}: empty key; expected KEY=VALUE, e.g. time.end_time=0.5")
         node[parts[-1]] = value
     return raw
 
@@ -405,13 +439,29 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
 def load_raw(path: str | Path) -> dict:
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise CaseError(f"{path}: cannot read case file ({exc.strerror})") from None
+        raise CaseError(f"{path}: cannot read case file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{path}: not a UTF-8 text file (byte {exc.start}); a case file is TOML text") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"{path}: TOML syntax error: {exc}") from None
+        raise CaseError(f"{path}: {_syntax_error(exc, text)}") from None
+
+
+def _syntax_error(exc: tomllib.TOMLDecodeError, text: str) -> str:
+    """'line L, column C: TOML syntax error: <what>' from tomllib's message."""
+    msg = str(exc)
+    m = re.search(r"\s*\(at line (\d+), column (\d+)\)\s*$", msg)
+    if m:
+        where, what = f"line {m.group(1)}, column {m.group(2)}", msg[: m.start()]
+    elif msg.endswith("(at end of document)"):
+        lines = text.splitlines() or [""]
+        where, what = f"line {len(lines)}, column {len(lines[-1]) + 1} (end of file)", msg[: -len("(at end of document)")].strip()
+    else:
+        where, what = "", msg
+    return f"{where}: TOML syntax error: {what}" if where else f"TOML syntax error: {what}"
 
 
 def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:

@@ -35,7 +35,7 @@ def main():
 
 
 @main.command()
-@click.argument("case_file", type=click.Path(dir_okay=False))
+@click.argument("case_file", type=click.Path(dir_okay=False), required=False)
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Run directory (default: runs/<case name>/).")
 @click.option("--end-time", type=float, default=None, help="Override time.end_time (s).")
@@ -43,37 +43,61 @@ def main():
               help="Override any case key by its dotted path, e.g. --set solver.linear_solver='amg'. Repeatable.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
 @click.option("--force", is_flag=True, help="Run even if the fixed time step exceeds a stability limit.")
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None, metavar="RUN_DIR",
+              help="Continue the stopped or killed run in RUN_DIR from its last complete snapshot, with its own "
+                   "case.toml; only the end time may change (--end-time). CASE_FILE, if given, must match it.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress output.")
-def run(case_file, out, end_time, overrides, overwrite, force, quiet):
-    """Run CASE_FILE and write its run directory (case.toml, run.json, particles.h5, vtu/)."""
-    from .run import RunDirectoryError, run_case
-    from .simulation import SimulationFailed
+def run(case_file, out, end_time, overrides, overwrite, force, resume_dir, quiet):
+    """Run CASE_FILE and write its run directory (case.toml, run.json, particles.h5, vtu/).
+
+    Exit status: 0 done, 1 the run failed (a last snapshot marked failed is written), 2 bad input,
+    130/143 stopped by SIGINT/SIGTERM (a snapshot is written; continue with --resume RUN_DIR).
+    """
+    from .info import check_memory, stability_report
+    from .run import RunDirectoryError, resume_run, run_case
+    from .simulation import SimulationFailed, SimulationInterrupted
 
     overrides = list(overrides)
     if end_time is not None:
         overrides.append(f"time.end_time={end_time!r}")
-    case = _load(case_file, tuple(overrides))
-    from .info import stability_report
-
-    rep = stability_report(case)
-    if rep["violations"] and not force:
-        _fail(f"{case_file}: time.step = {case.time.step:g} s exceeds " + "; ".join(rep["violations"])
-              + " (use --force to run anyway, or time.adaptive = true)")
-    out = Path(out) if out else Path("runs") / case.name
-    if not quiet:
-        click.echo(f"mps {__version__}: case '{case.name}' -> {out}", err=True)
-        click.echo(rep["summary"], err=True)
+    if resume_dir is None and case_file is None:
+        raise click.UsageError("give CASE_FILE, or --resume RUN_DIR")
+    if resume_dir is not None and (out is not None or overwrite):
+        raise click.UsageError("--resume RUN_DIR continues RUN_DIR in place; --out and --overwrite do not apply")
     try:
-        manifest = run_case(case, out, overwrite=overwrite, quiet=quiet, command=sys.argv)
-    except RunDirectoryError as exc:
+        if resume_dir is not None:
+            out = Path(resume_dir)
+            if not quiet:
+                click.echo(f"mps {__version__}: resuming {out}", err=True)
+            manifest = resume_run(out, overrides, case_file, quiet=quiet, command=sys.argv)
+        else:
+            case = load_case(case_file, overrides)
+            check_memory(case)
+            rep = stability_report(case)
+            if rep["violations"] and not force:
+                _fail(f"{case_file}: time.step: {case.time.step:g} s exceeds " + "; ".join(rep["violations"])
+                      + "; allowed: a smaller step, time.adaptive = true, or --force to run anyway")
+            out = Path(out) if out else Path("runs") / case.name
+            if not quiet:
+                click.echo(f"mps {__version__}: case '{case.name}' -> {out}", err=True)
+                click.echo(rep["summary"], err=True)
+            manifest = run_case(case, out, overwrite=overwrite, quiet=quiet, command=sys.argv)
+    except (CaseError, RunDirectoryError) as exc:
         _fail(str(exc))
     except SimulationFailed as exc:
-        _fail(f"{exc}; snapshots so far are kept in {out}", code=1)
+        _fail(f"{exc}; snapshots so far are kept in {out} (run.json: status failed)", code=1)
+    except SimulationInterrupted as exc:
+        _fail(f"{exc}; snapshot written; continue with: mps run --resume {out}",
+              code=143 if exc.reason == "SIGTERM" else 130)
+    except OSError as exc:
+        _fail(f"{out}: cannot write the run directory ({exc.strerror or exc})", code=1)
     if not quiet:
         ph = manifest["seconds_per_phase"]
+        frozen = f"; {manifest['frozen_particles']} particle(s) left the domain and were frozen" if manifest.get("frozen_particles") else ""
         click.echo(
             f"done: {manifest['steps']} steps to t = {manifest['simulated_time']:g} s in {manifest['wall_seconds']:.1f} s wall; "
-            f"pressure iterations mean {manifest['pressure_iterations']['mean']:.1f} max {manifest['pressure_iterations']['max']}",
+            f"pressure iterations mean {manifest['pressure_iterations']['mean']:.1f} max {manifest['pressure_iterations']['max']}"
+            + frozen,
             err=True,
         )
         click.echo("  seconds per phase: " + ", ".join(f"{k} {v:.2f}" for k, v in ph.items()), err=True)
@@ -87,7 +111,10 @@ def info(case_file, overrides):
     from .info import case_info
 
     case = _load(case_file, overrides)
-    click.echo(case_info(case))
+    try:
+        click.echo(case_info(case))
+    except CaseError as exc:
+        _fail(str(exc))
 
 
 from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; its work is in mps_cli/postprocess/)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import os
+from pathlib import Path
+
 import numpy as np
 
-from .case import Case
+from .case import Case, CaseError
 from .operators import DUMMY, FLUID, WALL
 from .particles import build_particles, reference_speed
 from .stepper import Constants
@@ -35,11 +39,72 @@ def stability_report(case: Case) -> dict:
     return {"courant": dt_c, "viscous": dt_v, "reference_speed": u, "violations": viol, "summary": summary}
 
 
-def memory_estimate(n_particles: int) -> float:
+def memory_estimate(n_particles: float) -> float:
+    """Peak resident memory (bytes) of a run with `n_particles` particles."""
     return BASE_BYTES + BYTES_PER_PARTICLE * n_particles
 
 
+def _cells(lo, hi, l0: float) -> float:
+    """Lattice cells in the box [lo, hi] as `_lattice` fills it (float: may be inf for absurd boxes)."""
+    n = 1.0
+    for a, b in zip(lo, hi):
+        with np.errstate(over="ignore", invalid="ignore"):
+            m = (b - a) / l0
+        n *= max(0.0, float(np.round(m))) if np.isfinite(m) else math.inf
+    return n
+
+
+def estimate_particle_count(case: Case) -> float:
+    """Particle count (fluid + wall + dummy) from the geometry alone, without building the particles."""
+    l0, tk, top = case.spacing, case.tank, case.dimension - 1
+    fluid = sum(_cells(b.min, b.max, l0) for b in case.blocks)
+    lo = [a - tk.wall_rows * l0 for a in tk.min]
+    hi = [b + tk.wall_rows * l0 for b in tk.max]
+    if tk.open_top:
+        hi[top] = tk.max[top]
+    outer = _cells(lo, hi, l0)
+    walls = outer - _cells(tk.min, tk.max, l0) if math.isfinite(outer) else math.inf
+    return fluid + max(walls, 0.0)
+
+
+def memory_limit() -> tuple[float, str]:
+    """(bytes, where from): the machine's physical memory, or a smaller cgroup limit."""
+    limit, source = math.inf, "unknown"
+    try:
+        limit, source = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")), "physical memory"
+    except (ValueError, OSError, AttributeError):
+        try:
+            for line in Path("/proc/meminfo").read_text().splitlines():
+                if line.startswith("MemTotal:"):
+                    limit, source = float(line.split()[1]) * 1024.0, "MemTotal in /proc/meminfo"
+        except OSError:
+            pass
+    try:
+        text = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if text.isdigit() and float(text) < limit:
+            limit, source = float(text), "cgroup memory.max"
+    except OSError:
+        pass
+    return limit, source
+
+
+def check_memory(case: Case) -> tuple[float, float]:
+    """(particle count, estimated bytes); CaseError if the estimate exceeds the machine's memory."""
+    n = estimate_particle_count(case)
+    need = memory_estimate(n)
+    limit, source = memory_limit()
+    if need > limit:
+        raise CaseError(
+            f"{case.source}: particles.spacing: {case.spacing:g} m gives about {n:.3g} particles; memory estimate "
+            f"{need / 1e9:.3g} GB exceeds the limit {limit / 1e9:.3g} GB ({source}); allowed: a larger spacing or "
+            "smaller tank and fluid blocks"
+        )
+    return n, need
+
+
 def case_info(case: Case) -> str:
+    """The text of `mps info` (CaseError if the case would not fit in memory)."""
+    check_memory(case)
     p = build_particles(case)
     c = Constants.from_case(case)
     lines = [f"case {case.name!r} ({case.dimension}D), l0 = {case.spacing:g} m" + (f": {case.description}" if case.description else "")]
@@ -55,5 +120,6 @@ def case_info(case: Case) -> str:
     lines.append(stability_report(case)["summary"])
     steps = case.time.end_time / case.time.step
     lines.append(f"end time {case.time.end_time:g} s: at least {steps:.0f} steps; output every {case.time.output_interval:g} s")
-    lines.append(f"memory estimate: {memory_estimate(p.n) / 1e6:.0f} MB")
+    limit, source = memory_limit()
+    lines.append(f"memory estimate: {memory_estimate(p.n) / 1e6:.0f} MB (limit {limit / 1e6:.0f} MB, {source})")
     return "\n".join(lines)

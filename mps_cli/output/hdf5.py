@@ -4,15 +4,21 @@ Layout (documented in the README; fields may be added, never renamed)::
 
     /particles/material   (N,) int32   index into the attribute material_names (-1: wall)
     /particles/kind       (N,) int8    0 fluid, 1 wall (pressure equation), 2 dummy
-    /snapshots/000000     group, attributes time (s), step, status ("ok" | "failed")
+    /snapshots/000000     group, attributes time (s), step, status ("ok" | "interrupted" | "failed"),
+                          dt (s, the last step), max_speed (m/s), complete (1, written last)
         position          (N, dim) m
         velocity          (N, dim) m/s
         pressure          (N,) Pa
         number_density    (N,)
         free_surface      (N,) int8
+        density           (N,) kg/m^3 (walls: that of the fluid they last touched)
+        frozen            (N,) int8    1: left the domain, frozen
+        neighbour_reference (N, dim) m positions of the last neighbour-list build (NaN before the first)
 
-The file is flushed after every snapshot, so a killed run leaves every
-earlier snapshot readable.
+The file is opened for each snapshot and closed (flushed) right after it, so
+between snapshots it is always complete on disk and a killed run leaves every
+earlier snapshot readable. A snapshot interrupted while being written lacks
+the ``complete`` attribute; readers skip it and a resumed run deletes it.
 """
 
 from __future__ import annotations
@@ -25,46 +31,71 @@ import numpy as np
 from ..particles import Particles
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "number_density", "free_surface")
+STATE_FIELDS = ("density", "frozen", "neighbour_reference")
 
 
 class HDF5Writer:
-    def __init__(self, path: Path, particles: Particles, material_names: list[str], compression: bool = False, attrs=None):
-        self.path = Path(path)
-        self.f = h5py.File(self.path, "w")
-        self.opts = {"compression": "gzip", "compression_opts": 4} if compression else {}
-        g = self.f.create_group("particles")
-        g.create_dataset("material", data=particles.material.astype(np.int32))
-        g.create_dataset("kind", data=particles.kind.astype(np.int8))
-        g.attrs["material_names"] = np.array(material_names, dtype=h5py.string_dtype())
-        for k, v in (attrs or {}).items():
-            self.f.attrs[k] = v
-        self.f.create_group("snapshots")
-        self.count = 0
-        self.f.flush()
+    """Appends snapshots to ``particles.h5``; `append=True` continues an existing file (resume)."""
 
-    def write(self, particles: Particles, time: float, step: int, status: str = "ok") -> str:
+    def __init__(self, path: Path, particles: Particles, material_names: list[str], compression: bool = False,
+                 attrs=None, append: bool = False):
+        self.path = Path(path)
+        self.opts = {"compression": "gzip", "compression_opts": 4} if compression else {}
+        if append:
+            with h5py.File(self.path, "r") as f:
+                self.count = len(f["snapshots"])
+            return
+        with h5py.File(self.path, "w") as f:
+            g = f.create_group("particles")
+            g.create_dataset("material", data=particles.material.astype(np.int32))
+            g.create_dataset("kind", data=particles.kind.astype(np.int8))
+            g.attrs["material_names"] = np.array(material_names, dtype=h5py.string_dtype())
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+            f.create_group("snapshots")
+        self.count = 0
+
+    def write(self, particles: Particles, time: float, step: int, status: str = "ok", state: dict | None = None) -> str:
+        """Append one snapshot; `state` as from Simulation.checkpoint_state (dt, max_speed, frozen, neighbour_reference)."""
+        state = state or {}
         name = f"{self.count:06d}"
-        g = self.f["snapshots"].create_group(name)
-        g.attrs["time"] = float(time)
-        g.attrs["step"] = int(step)
-        g.attrs["status"] = status
-        g.create_dataset("position", data=particles.position, **self.opts)
-        g.create_dataset("velocity", data=particles.velocity, **self.opts)
-        g.create_dataset("pressure", data=particles.pressure, **self.opts)
-        g.create_dataset("number_density", data=particles.number_density, **self.opts)
-        g.create_dataset("free_surface", data=particles.free_surface.astype(np.int8), **self.opts)
+        n, dim = particles.position.shape
+        ref = state.get("neighbour_reference")
+        with h5py.File(self.path, "a") as f:
+            g = f["snapshots"].create_group(name)
+            g.attrs["time"] = float(time)
+            g.attrs["step"] = int(step)
+            g.attrs["status"] = status
+            g.attrs["dt"] = float(state.get("dt", 0.0))
+            g.attrs["max_speed"] = float(state.get("max_speed", 0.0))
+            g.create_dataset("position", data=particles.position, **self.opts)
+            g.create_dataset("velocity", data=particles.velocity, **self.opts)
+            g.create_dataset("pressure", data=particles.pressure, **self.opts)
+            g.create_dataset("number_density", data=particles.number_density, **self.opts)
+            g.create_dataset("free_surface", data=particles.free_surface.astype(np.int8), **self.opts)
+            g.create_dataset("density", data=particles.density, **self.opts)
+            g.create_dataset("frozen", data=np.asarray(state.get("frozen", np.zeros(n, bool))).astype(np.int8), **self.opts)
+            g.create_dataset("neighbour_reference", data=np.full((n, dim), np.nan) if ref is None else ref, **self.opts)
+            g.attrs["complete"] = 1
         self.count += 1
-        self.f.flush()
         return name
 
     def close(self):
-        if self.f:
-            self.f.close()
-            self.f = None
+        """Nothing stays open between snapshots; kept for symmetry."""
 
 
-def read_snapshots(path: Path):
-    """(static, [(time, step, {field: array}), ...]) from a particles.h5 file."""
+def is_complete(g) -> bool:
+    """A snapshot group written to the end (older files without the attribute: all base fields present)."""
+    if "complete" in g.attrs:
+        return int(g.attrs["complete"]) == 1
+    return all(k in g for k in SNAPSHOT_FIELDS)
+
+
+def read_snapshots(path: Path, fields=None):
+    """(static, [(time, step, {field: array}), ...]) from a particles.h5 file, complete snapshots only.
+
+    `fields` limits the arrays read (default: all but the resume-only neighbour_reference).
+    """
     with h5py.File(path, "r") as f:
         static = {
             "material": f["particles/material"][()],
@@ -74,5 +105,38 @@ def read_snapshots(path: Path):
         snaps = []
         for name in sorted(f["snapshots"]):
             g = f["snapshots"][name]
-            snaps.append((float(g.attrs["time"]), int(g.attrs["step"]), {k: g[k][()] for k in g}))
+            if not is_complete(g):
+                continue
+            keys = [k for k in g if k != "neighbour_reference"] if fields is None else [k for k in fields if k in g]
+            snaps.append((float(g.attrs["time"]), int(g.attrs["step"]), {k: g[k][()] for k in keys}))
     return static, snaps
+
+
+def last_resumable(path: Path) -> tuple[list[str], str | None, list[str]]:
+    """(names of complete snapshots, name of the last one with status ok/interrupted, names of the rest)."""
+    with h5py.File(path, "r") as f:
+        names = sorted(f["snapshots"])
+        complete = [n for n in names if is_complete(f["snapshots"][n])]
+        good = [n for n in complete if str(f["snapshots"][n].attrs.get("status", "ok")) in ("ok", "interrupted")]
+    last = good[-1] if good else None
+    drop = [n for n in names if last is None or n > last]
+    return complete, last, drop
+
+
+def read_state(path: Path, name: str) -> tuple[dict, dict]:
+    """(attributes, arrays) of snapshot `name`, everything a resumed run needs."""
+    with h5py.File(path, "r") as f:
+        g = f["snapshots"][name]
+        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in g.attrs.items()}
+        arrays = {k: g[k][()] for k in g}
+        static = {"material": f["particles/material"][()], "kind": f["particles/kind"][()]}
+    return attrs, {**arrays, **{"static_" + k: v for k, v in static.items()}}
+
+
+def truncate(path: Path, names: list[str]) -> None:
+    """Delete snapshot groups `names` (those after the snapshot a run resumes from)."""
+    if not names:
+        return
+    with h5py.File(path, "a") as f:
+        for n in names:
+            del f["snapshots"][n]

@@ -41,6 +41,16 @@ class VTUSeries:
         self.entries: list[tuple[float, str]] = []
         self.pvd = self.dir / f"{case_name}.pvd"
 
+    def resume(self, times: list[float]) -> None:
+        """Continue a series whose snapshots 0..len(times)-1 are kept: drop later files, rewrite the .pvd."""
+        keep = len(times)
+        self.entries = [(t, f"{self.name}_{i:06d}.vtu") for i, t in enumerate(times)]
+        for f in self.dir.glob(f"{self.name}_*.vtu"):
+            tail = f.stem[len(self.name) + 1:]
+            if tail.isdigit() and int(tail) >= keep:
+                f.unlink()
+        self._write_pvd()
+
     def write(self, index: int, time: float, position, fields) -> Path:
         fname = f"{self.name}_{index:06d}.vtu"
         write_vtu(self.dir / fname, position, fields)
@@ -60,7 +70,7 @@ class VTUSeries:
 
 def particle_fields(particles_static: dict, snap: dict) -> dict[str, np.ndarray]:
     """The point data of one snapshot: every snapshot field but position, plus material and kind."""
-    fields = {k: v for k, v in snap.items() if k != "position"}
+    fields = {k: v for k, v in snap.items() if k not in ("position", "neighbour_reference")}
     fields["material"] = particles_static["material"].astype(np.int32)
     fields["kind"] = particles_static["kind"].astype(np.int32)
     return fields
