@@ -92,15 +92,15 @@ run_one() {
 # ---- the sweep: JOBS runs at a time ---------------------------------------------------------------------------
 echo "sweep of $PARAM over$VALUES: $JOBS at a time, $NUMBA_NUM_THREADS thread(s) each, into $SWEEP_DIR"
 pids=
+running() {  # how many of the runs started so far are still going
+    n=0
+    for pid in $pids; do kill -0 "$pid" 2>/dev/null && n=$((n + 1)); done
+    echo "$n"
+}
 for value in $VALUES; do
+    while [ "$(running)" -ge "$JOBS" ]; do sleep 1; done  # JOBS runs going: wait for one to end
     run_one "$value" &
     pids="$pids $!"
-    set -- $pids
-    if [ $# -ge "$JOBS" ]; then  # JOBS runs going: wait for the oldest before starting another
-        wait "$1"
-        shift
-        pids="$*"
-    fi
 done
 wait
 
