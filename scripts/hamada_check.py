@@ -1,49 +1,39 @@
 #!/usr/bin/env python
-"""Compare a hamada1998 run directory with the reference paper's figures.
+"""Compare a hamada1998 run directory with the reference paper's figures (a thin wrapper of `mps postprocess`).
 
-    mps run cases/hamada1998.toml && python scripts/hamada_check.py runs/hamada1998
+    mps run cases/hamada1998.toml && python scripts/hamada_check.py [runs/hamada1998]
 
-Prints, at 1.0, 1.5 and 2.0 s: the surface horizontal displacement at boundary A
-(towards B positive), the slope right behind A, beside the paper's MPS values
-and the issue's acceptance bands (+-35% of the paper's displacement; slope
-10-25 degrees at 1.0 s). Definitions: mps_cli/postprocess/surface.py.
+Prints the postprocess table (displacement at A, plateau, slope behind A at
+1.0, 1.5, 2.0 s beside the paper's MPS and the experiment; definitions in
+mps_cli/postprocess/surface.py) without writing figures, then checks the
+issue's acceptance bands: displacement at A within +-35% of the paper's at each
+time, slope behind A 10-25 degrees at 1.0 s. Exit status 1 if a band is missed.
 """
 
 import sys
-import tomllib
-from pathlib import Path
 
-import numpy as np
-
-from mps_cli.output.hdf5 import read_snapshots
-from mps_cli.postprocess.surface import displacement_at, slope_angle, surface_profile, top_row
+from mps_cli.postprocess.report import postprocess_run
+from mps_cli.postprocess.rundir import PostprocessError
 
 
 def main(run_dir):
-    run_dir = Path(run_dir)
-    case = tomllib.loads((run_dir / "case.toml").read_text())
-    pp, ref = case["postprocess"], case["reference"]["paper_mps"]
-    l0 = case["particles"]["spacing"]
-    static, snaps = read_snapshots(run_dir / "particles.h5")
-    sand = static["material"] == static["material_names"].index(pp["material"])
-    x0 = snaps[0][2]["position"]
-    idx = top_row(x0, sand, l0)
-    xa, dirn = pp["boundary_a"], pp["flow_direction"]
+    try:
+        s = postprocess_run(run_dir, out=f"{run_dir}/post", plots=False)
+    except PostprocessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     ok = True
-    print(f"{'t (s)':>6} {'disp A (m)':>11} {'paper':>6} {'band':>13} {'slope (deg)':>12}")
-    for t, paper in zip(ref["times"], ref["displacement_at_boundary_a"]):
-        snap = min(snaps, key=lambda s: abs(s[0] - t))
-        pos = snap[2]["position"]
-        d = displacement_at(x0, pos, idx, xa, dirn)
-        c, h = surface_profile(pos[sand, 0], pos[sand, 1], l0, 0.0, pp["upstream_end"])
-        ang = slope_angle(c, h, xa, xa - dirn * 0.3)
-        lo, hi = 0.65 * paper, 1.35 * paper
-        inside = lo <= d <= hi
-        ok &= inside
-        print(f"{snap[0]:6.2f} {d:11.3f} {paper:6.2f} {f'[{lo:.3f}, {hi:.3f}]':>13} {ang:12.1f}" + ("" if inside else "  <- outside"))
-        if abs(t - 1.0) < 1e-9:
-            print(f"{'':6} slope behind A at 1.0 s: {ang:.1f} deg (paper 15, experiment 25; band 10-25)"
-                  + ("" if 10 <= ang <= 25 else "  <- outside"))
+    for m in s["lateral"]["metrics"]:
+        if m["disp_a_paper"] is not None:
+            lo, hi = 0.65 * m["disp_a_paper"], 1.35 * m["disp_a_paper"]
+            inside = lo <= m["disp_a"] <= hi
+            ok &= inside
+            print(f"t = {m['time']:.2f} s: displacement at A {m['disp_a']:.3f} m, band [{lo:.3f}, {hi:.3f}]"
+                  + ("" if inside else "  <- outside"))
+        if abs(m["time"] - 1.0) < 1e-9:
+            inside = 10.0 <= m["slope"] <= 25.0
+            ok &= inside
+            print(f"t = 1.00 s: slope behind A {m['slope']:.1f} deg, band [10, 25]" + ("" if inside else "  <- outside"))
     return 0 if ok else 1
 
 

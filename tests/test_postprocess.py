@@ -164,14 +164,17 @@ def test_compare_writes_one_row_per_run_with_its_varied_parameter(tmp_path):
     for k, (nu, shift) in enumerate([(1e-2, 0.02), (3e-3, 0.05)]):
         translated_run(tmp_path / f"nu{k}", shift, raw=lateral_raw(nu=nu),
                        command=["mps", "run", "x.toml", "--set", f"materials.sand.kinematic_viscosity={nu}"])
-    rows = compare_runs([tmp_path / "nu0", tmp_path / "nu1"], out=tmp_path / "cmp", echo=None)
-    assert len(rows) == 2
+    warnings = []
+    rows = compare_runs([tmp_path / "nu0", tmp_path / "nu1", tmp_path / "never_ran"], out=tmp_path / "cmp", echo=None,
+                        warn=warnings.append)
+    assert len(rows) == 3 and len(warnings) == 1
     with open(tmp_path / "cmp" / "compare.csv") as fh:
         table = list(csv.DictReader(fh))
-    assert [r["run"] for r in table] == ["nu0", "nu1"]
-    assert [float(r["materials.sand.kinematic_viscosity"]) for r in table] == [1e-2, 3e-3]
-    assert [float(r["disp_a_m_t=0.5"]) for r in table] == pytest.approx([0.02, 0.05])
-    assert [r["completed"] for r in table] == ["true", "true"]
+    assert [r["run"] for r in table] == ["nu0", "nu1", "never_ran"]
+    assert [float(r["materials.sand.kinematic_viscosity"]) for r in table[:2]] == [1e-2, 3e-3]
+    assert [float(r["disp_a_m_t=0.5"]) for r in table[:2]] == pytest.approx([0.02, 0.05])
+    assert [r["completed"] for r in table] == ["true", "true", "false"]  # an unreadable member is a row, not an abort
+    assert "does not exist" in table[2]["error"]
     assert "plateau_m_t=0.5" in table[0] and "slope_deg_t=0.5" in table[0]
     assert (tmp_path / "cmp" / "compare_lateral.png").is_file() and (tmp_path / "cmp" / "compare_curves.png").is_file()
     res = CliRunner().invoke(main, ["postprocess", "--compare", str(tmp_path / "nu0"), str(tmp_path / "nu1"), "--no-plots"])
@@ -217,3 +220,15 @@ def test_bad_run_directory_prints_no_traceback(good_run):
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_incomplete_last_snapshot_is_skipped(good_run):
+    """A run killed while writing a snapshot: the writer marks finished ones complete; readers skip the rest."""
+    with h5py.File(good_run / "particles.h5", "a") as f:
+        for name in f["snapshots"]:
+            f["snapshots"][name].attrs["complete"] = 1
+        g = f.create_group("snapshots/000002")
+        g.attrs.update({"time": 1.0, "step": 2, "status": "ok"})
+        g["position"] = f["snapshots/000001/position"][()]
+    run = load_run(good_run)
+    assert list(run.times) == [0.0, 0.5] and run.skipped == ["000002"]

@@ -49,7 +49,7 @@ def postprocess(run_dirs, times, out, compare, colourings, no_plots):
     t = _times(times)
     try:
         if compare:
-            compare_runs(list(run_dirs), t, out, echo=click.echo, plots=not no_plots)
+            compare_runs(list(run_dirs), t, out, echo=click.echo, plots=not no_plots, warn=lambda m: click.echo(m, err=True))
         else:
             if len(run_dirs) != 1:
                 _fail("give one RUN_DIR, or --compare RUN_DIR...")

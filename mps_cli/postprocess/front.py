@@ -63,6 +63,7 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
     """Curves against time for any run: front (m), column height (m), kinetic energy, max speed (m/s).
 
     Kinetic energy sum(rho l0^d |u|^2 / 2) of the fluid particles (J per metre of depth in 2D).
+    Particles the run froze (left the domain) are left out.
     `material` and `direction` default to the case's [postprocess] material and flow_direction (+1).
     """
     case = run.case
@@ -79,10 +80,12 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
     front, height, ke, vmax = [], [], [], []
     for i in range(len(run.times)):
         p, u = run.position[i], run.velocity[i]
-        front.append(fluid_edge(p[mask, 0], p[mask, -1], l0, floor, direction))
-        height.append(column_height(p[mask, 0], p[mask, -1], l0, wall, floor, direction))
-        u2 = (u[fluid] ** 2).sum(axis=1)
-        ke.append(0.5 * float((mass[fluid] * u2).sum()))
+        live = ~run.frozen[i]
+        m, f = mask & live, fluid & live
+        front.append(fluid_edge(p[m, 0], p[m, -1], l0, floor, direction))
+        height.append(column_height(p[m, 0], p[m, -1], l0, wall, floor, direction))
+        u2 = (u[f] ** 2).sum(axis=1)
+        ke.append(0.5 * float((mass[f] * u2).sum()))
         vmax.append(float(np.sqrt(u2.max())) if u2.size else 0.0)
     out = {"time": run.times.copy(), "front": np.array(front), "column_height": np.array(height),
            "kinetic_energy": np.array(ke), "max_speed": np.array(vmax)}

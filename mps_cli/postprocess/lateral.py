@@ -104,8 +104,8 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
     lo, hi = run.case.tank.min[0], run.case.tank.max[0]
 
     def profile(i):
-        p = run.position[i]
-        return sf.surface_profile(p[sand, 0], p[sand, -1], l0, lo, hi, keep_empty=True)
+        p, s = run.position[i], sand & ~run.frozen[i]
+        return sf.surface_profile(p[s, 0], p[s, -1], l0, lo, hi, keep_empty=True)
 
     px, h0 = profile(0)
     out = {"distance": np.abs(p0[idx, 0] - cfg.upstream_end), "x0": p0[idx, 0], "displacement": [],

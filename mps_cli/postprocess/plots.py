@@ -17,11 +17,12 @@ MATERIAL_COLOURS = {"sand": "#c89b5a", "water": "#4a90d9"}
 OTHER_COLOURS = ["#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e"]
 WALL_COLOUR, DUMMY_COLOUR = "#555555", "#9a9a9a"
 DPI = 150
+PARTICLE_DPI = 110  # about 11 px per 0.01 m particle on a 1.7 m tank
 
 
-def _save(fig: Figure, path: Path):
+def _save(fig: Figure, path: Path, dpi: int = DPI):
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=dpi)
 
 
 def _tlabel(t: float) -> str:
@@ -149,7 +150,7 @@ def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title)
-    _save(fig, path)
+    _save(fig, path, dpi=PARTICLE_DPI)
 
 
 def plot_curves(path: Path, curves_by_run: dict[str, dict], title: str):

@@ -120,7 +120,7 @@ def table(summary: dict) -> str:
     lines = []
     lat = summary.get("lateral")
     if lat:
-        lines.append(f"{'t (s)':>6}  {'quantity':<22} {'this run':>9} {'paper MPS':>10} {'diff':>8} {'experiment':>11} {'diff':>8}")
+        lines.append(f"{'t (s)':>6}  {'quantity':<25} {'this run':>9} {'paper MPS':>10} {'diff':>8} {'experiment':>11} {'diff':>8}")
         for m in lat["metrics"]:
             for k, q in enumerate(lt.QUANTITIES):
                 unit = lt.QUANTITIES[q][2]
@@ -131,7 +131,7 @@ def table(summary: dict) -> str:
                     return f"{v:+.3f}" if signed and unit == "m" else (f"{v:+.1f}" if signed else (f"{v:.3f}" if unit == "m" else f"{v:.1f}"))
 
                 t = f"{m['time']:6.2f}" if k == 0 else " " * 6
-                lines.append(f"{t}  {lt.LABELS[q] + ' (' + unit + ')':<22} {f(m[q]):>9} {f(m[q + '_paper']):>10} "
+                lines.append(f"{t}  {lt.LABELS[q] + ' (' + unit + ')':<25} {f(m[q]):>9} {f(m[q + '_paper']):>10} "
                              f"{f(m[q + '_diff_paper'], True):>8} {f(m[q + '_experiment']):>11} {f(m[q + '_diff_experiment'], True):>8}")
         cfg = lat["config"]
         lines.append(f"windows (m behind A): slope {cfg['slope_window_m_behind_a']}, plateau {cfg['plateau_window_m_behind_a']}; "
@@ -152,6 +152,8 @@ def postprocess_run(run_dir, times: list[float] | None = None, out=None, colouri
     from . import plots as pl
 
     run = load_run(run_dir)
+    if run.skipped and warn:
+        warn(f"warning: {run.path / 'particles.h5'}: skipped incomplete snapshot(s) {', '.join(run.skipped)}")
     bad = [c for c in colourings if c not in COLOURINGS]
     if bad:
         raise PostprocessError(f"unknown colouring {bad[0]!r}; choose from {', '.join(COLOURINGS)}")
@@ -164,7 +166,7 @@ def postprocess_run(run_dir, times: list[float] | None = None, out=None, colouri
     names = {"time": "time_s", "front": "front_m", "column_height": "column_height_m", "kinetic_energy": "kinetic_energy_J",
              "max_speed": "max_speed_m_s", "T": "T", "Z": "Z", "H_over_L": "H_over_L"}
     _write_csv(out / "curves.csv", [names[k] for k in keys], [c[k] for k in keys])
-    title = f"{run.case.name} ({run.path.name})"
+    title = run.case.name if run.path.name == run.case.name else f"{run.case.name} (run {run.path.name})"
     if plots:
         pl.plot_curves(out / "curves.png", {run.name: c}, title)
         if a["dambreak"] is not None:
@@ -241,13 +243,26 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=print, plots: bool = True) -> list[dict]:
-    """Overlay the curves of several runs and write compare.csv (one row per run); returns the rows."""
+def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=print, plots: bool = True,
+                 warn=None) -> list[dict]:
+    """Overlay the curves of several runs and write compare.csv (one row per run); returns the rows.
+
+    A run directory that cannot be read (a sweep member that never started, say) gets a row with
+    completed = false and its error, and a warning; it is an error only if no run can be read.
+    """
     from . import plots as pl
 
-    runs = [load_run(d) for d in run_dirs]
+    runs, broken = [], []
+    for d in run_dirs:
+        try:
+            runs.append(load_run(d))
+        except PostprocessError as exc:
+            broken.append({"run": Path(d).name, "path": str(d), "completed": False, "status": "unreadable",
+                           "error": str(exc)})
+            if warn:
+                warn(f"warning: {exc}")
     if not runs:
-        raise PostprocessError("--compare needs at least one run directory")
+        raise PostprocessError(broken[0]["error"] if broken else "--compare needs at least one run directory")
     if not times:
         times = [float(t) for t in runs[0].case.postprocess.get("times", [])] or [float(runs[0].times[-1])]
     out = Path(out) if out else runs[0].path.parent / "compare"
@@ -283,6 +298,7 @@ def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=prin
         if a["dambreak"] is not None:
             row.update({k: _num(v) for k, v in a["dambreak"].items()})
         rows.append(row)
+    rows += broken
     header = list(dict.fromkeys(k for row in rows for k in row))
     with open(out / "compare.csv", "w", newline="") as fh:
         w = csv.writer(fh)

@@ -30,7 +30,9 @@ class Run:
 
     times (S,) s; position, velocity (S, N, dim) m, m/s; material (N,) index
     into material_names (-1 wall); kind (N,) 0 fluid, 1 wall, 2 dummy.
-    Pressure is read on demand (:meth:`pressure`).
+    Pressure is read on demand (:meth:`pressure`). Snapshots interrupted while
+    being written (no ``complete`` attribute where the writer sets one, or a
+    missing field) are skipped, as the writer documents.
     """
 
     path: Path
@@ -45,7 +47,9 @@ class Run:
     status: list[str]
     position: np.ndarray
     velocity: np.ndarray
+    frozen: np.ndarray  # (S, N) bool: particles that left the domain (frozen by the run), excluded from the measures
     snapshot_names: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)  # incomplete snapshots (a run killed while writing one)
 
     @property
     def name(self) -> str:
@@ -125,22 +129,27 @@ def load_run(path: str | Path) -> Run:
         snaps = sorted(f["snapshots"])
         if not snaps:
             raise KeyError("no snapshots")
-        times, steps, status, pos, vel = [], [], [], [], []
+        times, steps, status, pos, vel, frozen, used, skipped = [], [], [], [], [], [], [], []
         for s in snaps:
             g = f["snapshots"][s]
-            for k in ("position", "velocity", "pressure"):
-                if k not in g:
-                    raise KeyError(f"snapshot {s} has no {k} (incomplete snapshot)")
+            if ("complete" in g.attrs and int(g.attrs["complete"]) != 1) or \
+                    not all(k in g for k in ("position", "velocity", "pressure")):
+                skipped.append(s)
+                continue
+            used.append(s)
             times.append(float(g.attrs["time"]))
             steps.append(int(g.attrs.get("step", -1)))
             st = g.attrs.get("status", "ok")
             status.append(st.decode() if isinstance(st, bytes) else str(st))
             pos.append(g["position"][()])
             vel.append(g["velocity"][()])
-        return material, kind, names, snaps, times, steps, status, np.array(pos), np.array(vel)
+            frozen.append(g["frozen"][()].astype(bool) if "frozen" in g else np.zeros(len(kind), dtype=bool))
+        if not used:
+            raise KeyError("no complete snapshot")
+        return material, kind, names, used, skipped, times, steps, status, np.array(pos), np.array(vel), np.array(frozen)
 
-    material, kind, names, snaps, times, steps, status, pos, vel = _read(path / "particles.h5", read)
+    material, kind, names, snaps, skipped, times, steps, status, pos, vel, frozen = _read(path / "particles.h5", read)
     if pos.shape[1] != material.shape[0]:
         raise PostprocessError(f"{path / 'particles.h5'}: position has {pos.shape[1]} particles, material {material.shape[0]}")
     return Run(path, case, raw_case, manifest, material, kind, names, np.array(times), np.array(steps), status,
-               pos, vel, snaps)
+               pos, vel, frozen, snaps, skipped)
