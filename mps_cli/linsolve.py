@@ -17,7 +17,6 @@ Iterative solvers start from the previous pressure (warm start) and stop at
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -350,28 +349,30 @@ class AMGCG(LinearSolver):
     The hierarchy is set up once and reused while the particles move: the fine
     level always uses the current matrix, the coarse levels the last setup, so
     the preconditioner slowly goes stale and the iteration count creeps up.
-    It is rebuilt by an amortised rule: once the time spent on iterations
-    beyond those of the first solve after the setup exceeds the time the setup
-    took (the "ski rental" rule, within a factor 2 of the best schedule), or
-    when the matrix size changes.
+    It is rebuilt by an amortised rule: once the iterations beyond those of
+    the first solve after the setup add up to the cost of a setup (the "ski
+    rental" rule, within a factor 2 of the best schedule), or when the matrix
+    size changes. The cost of a setup is counted in iterations, a fixed
+    figure measured once (36 ms setup against 0.7 ms per iteration at 8k
+    unknowns), not timed at run time, so that the schedule, and with it the
+    run, is reproducible.
     """
 
     name = "amg"
     max_coarse = 300  # unknowns on the coarsest level, solved exactly with a dense inverse
+    setup_cost_iterations = 50  # one setup costs about this many preconditioned iterations
 
     def __init__(self, tolerance, max_iterations):
         super().__init__(tolerance, max_iterations)
         self._h = None
         self._shape = None
         self._base_iterations = None
-        self._setup_seconds = 0.0
-        self._excess_seconds = 0.0
+        self._excess_iterations = 0
         self.setups = 0
 
     def _build(self, A):
         import pyamg
 
-        t0 = time.perf_counter()
         ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric")
         mats = [lv.A.tocsr() for lv in ml.levels]
         n = np.array([M.shape[0] for M in mats], dtype=np.int64)
@@ -394,22 +395,19 @@ class AMGCG(LinearSolver):
                    *_flatten(Rs, n[1:]), np.ascontiguousarray(coarse_inv))
         self._shape = A.shape
         self._base_iterations = None
-        self._excess_seconds = 0.0
-        self._setup_seconds = time.perf_counter() - t0
+        self._excess_iterations = 0
         self.setups += 1
 
     def solve(self, A, b, x0):
         if self._h is None or self._shape != A.shape:
             self._build(A)
-        t0 = time.perf_counter()
         x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations, *self._h)
-        seconds = time.perf_counter() - t0
         it = int(it)
         if self._base_iterations is None:
             self._base_iterations = max(it, 1)
         elif it > self._base_iterations:
-            self._excess_seconds += seconds * (it - self._base_iterations) / it
-            if self._excess_seconds > self._setup_seconds:
+            self._excess_iterations += it - self._base_iterations
+            if self._excess_iterations > self.setup_cost_iterations:
                 self._h = None  # stale hierarchy: rebuild on the next call
         return x, it, float(res)
 
