@@ -91,6 +91,8 @@ def run(case_file, out, end_time, overrides, overwrite, force, resume_dir, quiet
               code=143 if exc.reason == "SIGTERM" else 130)
     except OSError as exc:
         _fail(f"{out}: cannot write the run directory ({exc.strerror or exc})", code=1)
+    except KeyboardInterrupt:  # before the run's own handlers were installed
+        _fail("interrupted before the time loop started; nothing to resume", code=130)
     if not quiet:
         ph = manifest["seconds_per_phase"]
         frozen = f"; {manifest['frozen_particles']} particle(s) left the domain and were frozen" if manifest.get("frozen_particles") else ""

@@ -304,6 +304,8 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
         data = json.loads((run_dir / "run.json").read_text())
     except (OSError, ValueError) as exc:
         raise RunDirectoryError(f"{run_dir / 'run.json'}: unreadable ({exc}); cannot resume") from None
+    if not isinstance(data, dict):
+        raise RunDirectoryError(f"{run_dir / 'run.json'}: not a run manifest (expected a JSON object); cannot resume")
     case = load_resume_case(run_dir, overrides or [], case_file)
     status = data.get("status")
     if status == "failed":

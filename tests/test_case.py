@@ -87,3 +87,23 @@ def test_overrides_by_dotted_path():
     assert case.materials[0].kinematic_viscosity == 3e-3
     assert case.solver.linear_solver == "cg"
     assert case.blocks[0].max == (0.1, 0.2)
+
+
+@pytest.mark.parametrize("name", ["dambreak", "hydrostatic", "hamada1998"])
+def test_particle_count_estimate_matches_the_built_particles(name):
+    """The memory check counts particles from the geometry alone; for lattice-aligned cases it is exact."""
+    from mps_cli.info import estimate_particle_count
+    from mps_cli.particles import build_particles
+
+    case = load_case(CASES / f"{name}.toml")
+    assert estimate_particle_count(case) == build_particles(case).n
+
+
+def test_blocks_may_touch_but_not_overlap():
+    r = raw()
+    r["fluid"] = [{"material": "water", "min": [0.0, 0.0], "max": [0.146, 0.146]},
+                  {"material": "water", "min": [0.0, 0.146], "max": [0.146, 0.292]}]
+    assert len(parse_case(r, "x").blocks) == 2
+    r["fluid"][1]["min"] = [0.0, 0.1]
+    msg = error_of(r)
+    assert "fluid[1]" in msg and "overlaps fluid[0]" in msg

@@ -146,7 +146,7 @@ BAD = {
                       ["time.step", "viscous limit", "--force"]),
     "output_interval_below_step": (_sets("time.output_interval=1e-4"), ["time.output_interval", ">= time.step"]),
     # size
-    "memory": (_sets("particles.spacing=1e-5"), ["particles.spacing", "memory estimate", "GB", "exceeds the limit"]),
+    "memory": (_sets("particles.spacing=1e-7"), ["particles.spacing", "memory estimate", "GB", "exceeds the limit"]),
     # the command line itself
     "set_without_equals": (_sets("time.end_time"), ["expected KEY=VALUE"]),
     "set_bad_block_index": (_sets("fluid[x].min=[0.0, 0.0]"), ["fluid[x]", "integer index"]),
@@ -208,6 +208,12 @@ def _paths(node, prefix=()):
     return out
 
 
+def _get(node, path):
+    for k in path:
+        node = node[k]
+    return node
+
+
 @st.composite
 def mutated_case(draw):
     import copy
@@ -217,10 +223,9 @@ def mutated_case(draw):
         paths = _paths(raw)
         if not paths:
             break
-        path = draw(st.sampled_from(paths))
-        parent = raw
-        for k in path[:-1]:
-            parent = parent[k]
+        leaves = [q for q in paths if not isinstance(_get(raw, q), (dict, list))]
+        path = draw(st.sampled_from(leaves if leaves and draw(st.integers(0, 4)) else paths))  # mostly values
+        parent = _get(raw, path[:-1])
         key = path[-1]
         op = draw(st.sampled_from(["replace", "delete", "rename", "add"]))
         if op == "replace":
@@ -232,13 +237,13 @@ def mutated_case(draw):
         elif op == "add" and isinstance(parent, dict):
             parent[draw(st.sampled_from(["extra", "spacng", "step", "min"]))] = draw(VALUES)
     text = tomli_w.dumps(raw)
-    if draw(st.booleans()) and text:  # and sometimes a broken character somewhere
+    if draw(st.integers(0, 3)) == 0 and text:  # and sometimes a broken character somewhere
         i = draw(st.integers(0, len(text) - 1))
         text = text[:i] + draw(st.sampled_from(["", "[", "=", '"', "\n", "]]"])) + text[i + 1:]
     return text
 
 
-@settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(text=mutated_case())
 def test_mutated_case_files_never_end_in_a_traceback(text, tmp_path_factory):
     f = tmp_path_factory.mktemp("prop") / "case.toml"
@@ -431,3 +436,29 @@ def test_sigterm_writes_a_snapshot_and_says_how_to_resume(tmp_path):
     assert res.exit_code == 0, res.output
     m = json.loads((out / "run.json").read_text())
     assert m["completed"] and m["resumes"][0]["from_time"] == pytest.approx(t_stop)
+
+
+def test_resume_from_an_interrupted_snapshot_is_exact(tmp_path, monkeypatch):
+    """A stop between scheduled snapshots (as SIGINT/SIGTERM make it) resumes bit for bit (Jacobi-CG)."""
+    from mps_cli.simulation import Simulation, SimulationInterrupted
+
+    case = load_case(DAMBREAK, TINY + ["solver.linear_solver='cg'", "time.end_time=0.04"])
+    run_case(case, tmp_path / "straight", quiet=True)
+    guard = Simulation._guard
+
+    def stop_at_17(self, info):
+        guard(self, info)
+        if self.step_count == 17:
+            self.stop_requested = "SIGTERM"
+
+    monkeypatch.setattr(Simulation, "_guard", stop_at_17)
+    with pytest.raises(SimulationInterrupted):
+        run_case(case, tmp_path / "stopped", quiet=True)
+    monkeypatch.setattr(Simulation, "_guard", guard)
+    assert _statuses(tmp_path / "stopped" / "particles.h5")[-1] == "interrupted"
+    m = resume_run(tmp_path / "stopped", quiet=True)
+    assert m["completed"] and m["resumes"][0]["from_step"] == 17
+    a, b = _positions(tmp_path / "straight"), _positions(tmp_path / "stopped")
+    assert set(a) <= set(b) and 0.017 in b
+    for t in a:
+        assert np.array_equal(a[t]["position"], b[t]["position"]), t
