@@ -316,22 +316,15 @@ def _positions(run_dir):
     return {round(t, 9): s for t, _, s in snaps}
 
 
-# largest allowed difference (m) between a run to T and a run to T/2 resumed to T, per linear solver
-RESUME_TOLERANCE = {"cg": 0.0, "amg": 1e-8}
-
-
-@pytest.mark.parametrize("solver", sorted(RESUME_TOLERANCE))
+@pytest.mark.parametrize("solver", ["amg", "cg"])
 def test_resumed_run_matches_an_uninterrupted_one(solver, tmp_path):
-    """A run to T and a run to T/2 resumed to T give the same positions, velocities and pressures.
+    """A run to T and a run to T/2 resumed to T give the same positions, velocities and pressures, bit for bit.
 
     Every scheduled snapshot is a full checkpoint (particle arrays, wall densities, last dt, max speed,
     frozen particles, the neighbour list's reference positions) and both runs start a fresh linear solver
-    and re-seed numpy's RNG at each snapshot, so with Jacobi-CG the resumed run is identical bit for bit
-    (tolerance 0; the numba reductions are deterministic for a fixed thread count). AMG is not exactly
-    reproducible even between two uninterrupted runs: it rebuilds its hierarchy when the measured extra
-    solve seconds exceed the measured setup seconds (linsolve.AMGCG.solve), a wall-clock decision, and a
-    different preconditioner changes the pressure within solver.tolerance. Measured: 0 to 3e-12 m after
-    0.05 s past the resume point (l0 = 0.0146 m); the bound is 1e-8 m (7e-7 l0).
+    (AMG: a new hierarchy) and re-seed numpy's RNG at each snapshot. Tolerance 0: the numba reductions are
+    deterministic for a fixed thread count and the AMG rebuild rule counts iterations, not seconds (with
+    the earlier wall-clock rule two AMG runs differed by up to 3e-12 m here).
     """
     over = TINY + [f"solver.linear_solver='{solver}'"]
     full = load_case(DAMBREAK, over + ["time.end_time=0.06"])
@@ -342,16 +335,12 @@ def test_resumed_run_matches_an_uninterrupted_one(solver, tmp_path):
     assert m["completed"] and m["resumes"][0]["from_time"] == pytest.approx(0.03)
     a, b = _positions(tmp_path / "full"), _positions(tmp_path / "half")
     assert sorted(a) == sorted(b) == [0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06]
-    tol = RESUME_TOLERANCE[solver]
     for t in a:
-        diff = np.abs(a[t]["position"] - b[t]["position"]).max()
-        assert diff <= tol, f"position at t = {t}: max difference {diff:.3g} m > {tol:g} m"
-        if tol == 0.0:
-            assert np.array_equal(a[t]["velocity"], b[t]["velocity"]) and np.array_equal(a[t]["pressure"], b[t]["pressure"])
+        for k in ("position", "velocity", "pressure"):
+            diff = np.abs(a[t][k] - b[t][k]).max()
+            assert diff == 0.0, f"{k} at t = {t}: max difference {diff:.3g}"
     ma = json.loads((tmp_path / "full" / "run.json").read_text())
-    assert m["steps"] == ma["steps"]
-    if tol == 0.0:
-        assert m["neighbour_rebuilds"] == ma["neighbour_rebuilds"]
+    assert m["steps"] == ma["steps"] and m["neighbour_rebuilds"] == ma["neighbour_rebuilds"]
     assert (tmp_path / "half" / "vtu" / "dambreak.pvd").read_text().count("<DataSet") == 7
 
 
