@@ -15,6 +15,10 @@ import numpy as np
 from numba import njit, prange
 
 
+# cells of radius/2, 5^d of them searched: 25/4 = 6.25 radius^2 of candidates in 2D instead of 9
+CELLS_PER_RADIUS = 2
+
+
 @njit(cache=True)
 def _cell_coords(pos, lo, cell, ncell):
     n, dim = pos.shape
@@ -44,7 +48,7 @@ def _bin_particles(cc, ncell):
     for c in range(total):
         count[c + 1] += count[c]
     fill = count[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.uint32)
     for i in range(n):
         f = flat[i]
         order[fill[f]] = i
@@ -53,18 +57,21 @@ def _bin_particles(cc, ncell):
 
 
 @njit(cache=True, parallel=True)
-def _scan(pos, cc, cell_start, order, ncell, radius2, start, index, fill_pass):
+def _scan(pos, cc, cell_start, order, ncell, reach, r2_big, r2_small, buf, cnt, buf_s, cnt_s):
+    """One pass over the (2 reach + 1)^d cells around each particle: neighbours within the big radius into
+    buf[i, :], those within the small radius also into buf_s[i, :]; counts into cnt, cnt_s
+    (counted past the buffer width, so an overflow is seen and the caller can retry)."""
     n, dim = pos.shape
+    cap, cap_s = buf.shape[1], buf_s.shape[1]
     for i in prange(n):
         k = 0
-        if fill_pass:
-            k = start[i]
-        z0 = max(cc[i, 2] - 1, 0)
-        z1 = min(cc[i, 2] + 1, ncell[2] - 1)
-        y0 = max(cc[i, 1] - 1, 0)
-        y1 = min(cc[i, 1] + 1, ncell[1] - 1)
-        x0 = max(cc[i, 0] - 1, 0)
-        x1 = min(cc[i, 0] + 1, ncell[0] - 1)
+        ks = 0
+        z0 = max(cc[i, 2] - reach, 0)
+        z1 = min(cc[i, 2] + reach, ncell[2] - 1)
+        y0 = max(cc[i, 1] - reach, 0)
+        y1 = min(cc[i, 1] + reach, ncell[1] - 1)
+        x0 = max(cc[i, 0] - reach, 0)
+        x1 = min(cc[i, 0] + reach, ncell[0] - 1)
         for cz in range(z0, z1 + 1):
             for cy in range(y0, y1 + 1):
                 for cx in range(x0, x1 + 1):
@@ -77,88 +84,72 @@ def _scan(pos, cc, cell_start, order, ncell, radius2, start, index, fill_pass):
                         for d in range(dim):
                             dx = pos[j, d] - pos[i, d]
                             r2 += dx * dx
-                        if r2 < radius2:
-                            if fill_pass:
-                                index[k] = j
+                        if r2 < r2_big:
+                            if k < cap:
+                                buf[i, k] = j
                             k += 1
-        if not fill_pass:
-            start[i + 1] = k
+                            if r2 < r2_small:
+                                if ks < cap_s:
+                                    buf_s[i, ks] = j
+                                ks += 1
+        cnt[i] = k
+        cnt_s[i] = ks
 
 
-@njit(cache=True)
-def neighbor_list(pos, radius):
-    """CSR neighbour list of all pairs closer than `radius` (m).
+@njit(cache=True, parallel=True)
+def _compact(buf, cnt, start, index):
+    for i in prange(cnt.shape[0]):
+        s = start[i]
+        for k in range(cnt[i]):
+            index[s + k] = buf[i, k]
 
-    Returns ``(start, index)`` with uint64 ``start`` of length N+1 and uint32
-    ``index``; neighbours of i are ``index[start[i]:start[i+1]]``. Unsigned
-    types spare the kernels numba's negative-index test on every neighbour
-    access (about 1.5-2x on the particle loops).
-    """
-    n, dim = pos.shape
-    lo = np.empty(dim)
-    hi = np.empty(dim)
-    for d in range(dim):
-        lo[d] = pos[:, d].min()
-        hi[d] = pos[:, d].max()
-    ncell = np.ones(3, dtype=np.int64)
-    for d in range(dim):
-        ncell[d] = max(1, int((hi[d] - lo[d]) / radius) + 1)
-    cc = _cell_coords(pos, lo, radius, ncell)
-    cell_start, order = _bin_particles(cc, ncell)
-    start = np.zeros(n + 1, dtype=np.int64)
-    dummy = np.empty(0, dtype=np.uint32)
-    _scan(pos, cc, cell_start, order, ncell, radius * radius, start, dummy, False)
-    for i in range(n):
-        start[i + 1] += start[i]
-    index = np.empty(start[n], dtype=np.uint32)
-    _scan(pos, cc, cell_start, order, ncell, radius * radius, start, index, True)
+
+def _csr(buf, cnt):
+    start = np.zeros(cnt.shape[0] + 1, dtype=np.int64)
+    np.cumsum(cnt, out=start[1:])
+    index = np.empty(int(start[-1]), dtype=np.uint32)
+    _compact(buf, cnt, start, index)
     return start.astype(np.uint64), index
 
 
-@njit(cache=True, parallel=True)
-def _count_near(pos, start, index, radius2, count):
-    for i in prange(pos.shape[0]):
-        c = 0
-        for q in range(start[i], start[i + 1]):
-            j = index[q]
-            r2 = 0.0
-            for d in range(pos.shape[1]):
-                dx = pos[j, d] - pos[i, d]
-                r2 += dx * dx
-            if r2 < radius2:
-                c += 1
-        count[i + 1] = c
+def neighbor_lists(pos: np.ndarray, radius: float, small_radius: float, capacity: tuple[int, int] = (0, 0)):
+    """CSR neighbour lists of all pairs closer than `radius` and than `small_radius` (m), from one search.
 
-
-@njit(cache=True, parallel=True)
-def _fill_near(pos, start, index, radius2, near_start, near_index):
-    for i in prange(pos.shape[0]):
-        k = near_start[i]
-        for q in range(start[i], start[i + 1]):
-            j = index[q]
-            r2 = 0.0
-            for d in range(pos.shape[1]):
-                dx = pos[j, d] - pos[i, d]
-                r2 += dx * dx
-            if r2 < radius2:
-                near_index[k] = j
-                k += 1
-
-
-def sublist(pos, start, index, radius):
-    """The pairs of a CSR neighbour list closer than a smaller `radius` (m), as a CSR list of its own.
-
-    The stepper keeps one list at the Laplacian radius and this one at the
-    number-density radius (about 15 instead of 36 neighbours in 2D), so the
-    kernels of the small radius do not walk the large list.
+    Returns ``(start, index, small_start, small_index, widths)``: uint64
+    ``start`` of length N+1 and uint32 ``index`` (neighbours of i are
+    ``index[start[i]:start[i+1]]``, i excluded; unsigned types spare the
+    kernels numba's negative-index test), the same for the small radius, and
+    the largest neighbour counts. `capacity` is the width of the per-particle
+    buffers the search fills; pass the `widths` of the previous call (plus a
+    margin) so that one pass suffices; a buffer too narrow costs a second pass.
     """
-    n = pos.shape[0]
-    count = np.zeros(n + 1, dtype=np.int64)
-    _count_near(pos, start, index, radius * radius, count)
-    near_start = np.cumsum(count)
-    near_index = np.empty(int(near_start[-1]), dtype=np.uint32)
-    _fill_near(pos, start, index, radius * radius, near_start, near_index)
-    return near_start.astype(np.uint64), near_index
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    n, dim = pos.shape
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    ncell = np.ones(3, dtype=np.int64)
+    cell = radius / CELLS_PER_RADIUS
+    ncell[:dim] = np.maximum(1, ((hi - lo) / cell).astype(np.int64) + 1)
+    cc = _cell_coords(pos, lo, cell, ncell)
+    cell_start, order = _bin_particles(cc, ncell)
+    cell_start = cell_start.astype(np.uint64)
+    cap, cap_s = max(int(capacity[0]), 1), max(int(capacity[1]), 1)
+    cnt = np.empty(n, dtype=np.int64)
+    cnt_s = np.empty(n, dtype=np.int64)
+    while True:
+        buf = np.empty((n, cap), dtype=np.uint32)
+        buf_s = np.empty((n, cap_s), dtype=np.uint32)
+        _scan(pos, cc, cell_start, order, ncell, CELLS_PER_RADIUS, radius * radius, small_radius * small_radius, buf, cnt, buf_s, cnt_s)
+        need, need_s = (int(cnt.max()), int(cnt_s.max())) if n else (0, 0)
+        if need <= cap and need_s <= cap_s:
+            break
+        cap, cap_s = max(need, 1), max(need_s, 1)
+    return (*_csr(buf, cnt), *_csr(buf_s, cnt_s), (need, need_s))
+
+
+def neighbor_list(pos: np.ndarray, radius: float):
+    """CSR neighbour list ``(start, index)`` of all pairs closer than `radius` (m); see :func:`neighbor_lists`."""
+    start, index, _, _, _ = neighbor_lists(pos, radius, 0.0)
+    return start, index
 
 
 def brute_force_neighbors(pos: np.ndarray, radius: float) -> list[set[int]]:

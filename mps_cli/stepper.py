@@ -16,6 +16,7 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 
 from __future__ import annotations
 
+import math
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from . import operators as op
 from . import pressure as ppe
 from .case import Case
 from .linsolve import make_solver
-from .neighbors import neighbor_list, sublist
+from .neighbors import neighbor_lists
 from .particles import Particles
 
 VISCOSITY_MODES = {"particle": 0, "arithmetic": 1, "harmonic": 2}
@@ -91,6 +92,7 @@ class Stepper:
         self.timers: dict[str, float] = defaultdict(float)
         self._list = None  # (start, index) at re_lap + skin, (start, index) at re_n + skin
         self._list_pos = None  # positions at the last build
+        self._widths = (0, 0)  # neighbour-buffer widths of the next build (from the last one)
         self.rebuilds = 0
 
     # ------------------------------------------------------------------ helpers
@@ -103,13 +105,14 @@ class Stepper:
         """Neighbour lists at the Laplacian and the number-density radius (each plus the skin),
         rebuilt only when some particle moved more than skin/2 since the last build."""
         if self._list is not None:
-            moved = np.max(np.abs(pos - self._list_pos)) * np.sqrt(self.c.dim)
+            moved = math.sqrt(float(np.max(((pos - self._list_pos) ** 2).sum(axis=1))))
             if moved <= 0.5 * self.c.skin:
                 return self._list
         c = self.c
-        start, index = neighbor_list(pos, max(c.re_lap, c.re_n) + c.skin)
-        near = sublist(pos, start, index, c.re_n + c.skin) if c.re_n < c.re_lap else (start, index)
-        self._list = (start, index, *near)
+        big, small = max(c.re_lap, c.re_n) + c.skin, c.re_n + c.skin
+        *lists, widths = neighbor_lists(pos, big, small, self._widths)
+        self._widths = (widths[0] + widths[0] // 8 + 2, widths[1] + widths[1] // 8 + 2)  # buffer widths for the next build
+        self._list = tuple(lists)
         self._list_pos = pos.copy()
         self.rebuilds += 1
         return self._list
