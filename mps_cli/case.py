@@ -192,7 +192,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "compressibility": Key("float", 1.0e-9, non_negative),
         "clip_negative_pressure": Key("bool", True),
         "linear_solver": Key("choice", "amg", choices=LINEAR_SOLVERS),
-        "tolerance": Key("float", 1.0e-8, in_range(1e-16, 0.1)),
+        "tolerance": Key("float", 1.0e-6, in_range(1e-16, 0.1)),  # README, Performance: what validation needs
         "max_iterations": Key("int", 2000, lambda v: None if v >= 1 else "must be >= 1"),
         "collision_distance": Key("float", 0.5, in_range(0.0, 1.0)),
         "restitution": Key("float", 0.2, in_range(0.0, 1.0)),

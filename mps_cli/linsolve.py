@@ -197,8 +197,8 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             a_ptr, a_po, a_idx, a_val, a_no,
             p_ptr, p_po, p_idx, p_val, p_no,
             r_ptr, r_po, r_idx, r_val, r_no,
-            coarse_inv, bv, xv, yv, rv, b0, z0):
-    """z0 = M^-1 b0 by one V-cycle: two Jacobi sweeps down and up, exact coarsest solve.
+            coarse_inv, sweeps, bv, xv, yv, rv, b0, z0):
+    """z0 = M^-1 b0 by one V-cycle: `sweeps` Jacobi sweeps down and up, exact coarsest solve.
 
     Level 0 is the current matrix (f_*); the coarser levels come from the last
     setup. With equal pre- and post-smoothing the cycle is symmetric, so it is
@@ -216,8 +216,10 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             ap, ai, av = f_ptr, f_idx, f_val
         else:
             ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
-        _jacobi_from_zero(d, omega[l], b, y)
-        _jacobi_sweep(ap, ai, av, d, omega[l], b, y, x)
+        _jacobi_from_zero(d, omega[l], b, x)
+        for _ in range(sweeps - 1):
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
+            x[:] = y
         _residual(ap, ai, av, b, x, r)
         rp, ri, rw = _level(r_ptr, r_po, r_idx, r_val, r_no, n[1:], l)
         _spmv(rp, ri, rw, r, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])
@@ -240,14 +242,15 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
         pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
         _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
-        _jacobi_sweep(ap, ai, av, d, omega[l], b, y, x)
-        _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
         x[:] = y
+        for _ in range(sweeps):
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
+            x[:] = y
     z0[:] = xv[vo[0]: vo[0] + n[0]]
 
 
 @njit(cache=True)
-def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, n, vo, omega, inv_d,
+def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv_d,
              a_ptr, a_po, a_idx, a_val, a_no, p_ptr, p_po, p_idx, p_val, p_no,
              r_ptr, r_po, r_idx, r_val, r_no, coarse_inv):
     """Conjugate gradients preconditioned by one V-cycle; returns (x, iterations, ||r||/||b||)."""
@@ -278,7 +281,7 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, n, vo, omega, inv_d,
     while res > tol and it < maxiter:
         _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d, a_ptr, a_po, a_idx, a_val, a_no,
                 p_ptr, p_po, p_idx, p_val, p_no, r_ptr, r_po, r_idx, r_val, r_no,
-                coarse_inv, bv, xv, yv, rv, r, z)
+                coarse_inv, sweeps, bv, xv, yv, rv, r, z)
         rz_new = _dot(r, z)
         if it == 0:
             p[:] = z
@@ -361,6 +364,7 @@ class AMGCG(LinearSolver):
     name = "amg"
     max_coarse = 300  # unknowns on the coarsest level, solved exactly with a dense inverse
     setup_cost_iterations = 50  # one setup costs about this many preconditioned iterations
+    sweeps = 1  # Jacobi sweeps before and after each coarse correction (1: 15 cheaper iterations beat 11 with 2)
 
     def __init__(self, tolerance, max_iterations):
         super().__init__(tolerance, max_iterations)
@@ -401,7 +405,7 @@ class AMGCG(LinearSolver):
     def solve(self, A, b, x0):
         if self._h is None or self._shape != A.shape:
             self._build(A)
-        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations, *self._h)
+        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations, self.sweeps, *self._h)
         it = int(it)
         if self._base_iterations is None:
             self._base_iterations = max(it, 1)

@@ -22,6 +22,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
 from . import operators as op
 from . import pressure as ppe
@@ -31,6 +32,55 @@ from .neighbors import neighbor_lists
 from .particles import Particles
 
 VISCOSITY_MODES = {"particle": 0, "arithmetic": 1, "harmonic": 2}
+
+
+# --------------------------------------------------------------- time integration kernels
+@njit(cache=True, parallel=True)
+def predict(pos, vel, acc, kind, gravity, dt):
+    """Prediction (paper eq. 2): u* = u + dt (a + g), x* = x + dt u* for fluid particles; walls stay."""
+    n, dim = pos.shape
+    u_star = vel.copy()
+    x_star = pos.copy()
+    for i in prange(n):
+        if kind[i] != op.FLUID:
+            continue
+        for d in range(dim):
+            u_star[i, d] = vel[i, d] + dt * (acc[i, d] + gravity[d])
+            x_star[i, d] = pos[i, d] + dt * u_star[i, d]
+    return u_star, x_star
+
+
+@njit(cache=True, parallel=True)
+def correct(x_star, u_star, acc_p, kind, dt):
+    """Correction (paper eq. 1): u = u* + dt a_p, x = x* + dt^2 a_p; returns (u, x, max fluid speed m/s)."""
+    n, dim = x_star.shape
+    vel = u_star.copy()
+    pos = x_star.copy()
+    speed2 = np.zeros(n)
+    for i in prange(n):
+        if kind[i] != op.FLUID:
+            continue
+        s2 = 0.0
+        for d in range(dim):
+            vel[i, d] = u_star[i, d] + dt * acc_p[i, d]
+            pos[i, d] = x_star[i, d] + dt * dt * acc_p[i, d]
+            s2 += vel[i, d] * vel[i, d]
+        speed2[i] = s2
+    return vel, pos, math.sqrt(speed2.max()) if n > 0 else 0.0
+
+
+@njit(cache=True, parallel=True)
+def max_displacement(pos, ref):
+    """max_i |pos_i - ref_i| (m)."""
+    n, dim = pos.shape
+    d2 = np.zeros(n)
+    for i in prange(n):
+        s = 0.0
+        for d in range(dim):
+            dx = pos[i, d] - ref[i, d]
+            s += dx * dx
+        d2[i] = s
+    return math.sqrt(d2.max()) if n > 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -105,7 +155,7 @@ class Stepper:
         """Neighbour lists at the Laplacian and the number-density radius (each plus the skin),
         rebuilt only when some particle moved more than skin/2 since the last build."""
         if self._list is not None:
-            moved = math.sqrt(float(np.max(((pos - self._list_pos) ** 2).sum(axis=1))))
+            moved = max_displacement(pos, self._list_pos)
             if moved <= 0.5 * self.c.skin:
                 return self._list
         c = self.c
@@ -120,7 +170,6 @@ class Stepper:
     # ------------------------------------------------------------------ step
     def step(self, p: Particles, dt: float) -> StepInfo:
         c, s = self.c, self.case.solver
-        fluid = self.fluid
         t = time.perf_counter()
 
         # 1. neighbours at x^n
@@ -132,9 +181,7 @@ class Stepper:
         acc = op.viscous_acceleration(
             p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam, self.visc_mode
         )
-        acc[fluid] += self.gravity
-        u_star = p.velocity + dt * acc
-        x_star = p.position + dt * u_star
+        u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
         t = self._tick("explicit", t)
 
         start, index, near_s, near_i = self._neighbors(x_star)
@@ -177,11 +224,9 @@ class Stepper:
 
         # 9. correction (paper eq. 1)
         acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise)
-        p.velocity = u_star + dt * acc_p
-        p.position = x_star + dt * dt * acc_p
+        p.velocity, p.position, vmax = correct(x_star, u_star, acc_p, p.kind, dt)
         p.pressure = pressure
         p.number_density = n_star
         p.free_surface = surface
-        vmax = float(np.sqrt((p.velocity[fluid] ** 2).sum(axis=1).max())) if fluid.any() else 0.0
         self._tick("correction", t)
-        return StepInfo(iters, res, vmax, int(surface.sum()))
+        return StepInfo(iters, res, float(vmax), int(surface.sum()))

@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "32k": 32000, "128k": 128000, "512k": 512000, "1M": 1000000}
 
 
-def dambreak_case(l0: float, solver: str, dt: float):
+def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None):
     from mps_cli.case import parse_case
 
     return parse_case(
@@ -55,7 +55,7 @@ def dambreak_case(l0: float, solver: str, dt: float):
             "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [0.25, 0.5]}],
             "tank": {"min": [0.0, 0.0], "max": [1.0, 0.6]},
             "time": {"end_time": 10.0, "step": dt, "output_interval": 10.0},
-            "solver": {"linear_solver": solver},
+            "solver": {"linear_solver": solver, **({} if tolerance is None else {"tolerance": tolerance})},
         },
         "bench",
     )
@@ -93,7 +93,7 @@ def _rss_mb() -> tuple[float, float]:
     return cur, peak
 
 
-def run_one(l0: float, steps: int, sim_time: float | None, solver: str) -> dict:
+def run_one(l0: float, steps: int, sim_time: float | None, solver: str, tolerance: float | None = None) -> dict:
     """One set-up, in this process: warm-up on a tiny case, then the timed steps."""
     import numpy as np
 
@@ -113,7 +113,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str) -> dict:
     warm = time.perf_counter() - t0
     base_mb, _ = _rss_mb()
 
-    case = dambreak_case(l0, solver, dt)
+    case = dambreak_case(l0, solver, dt, tolerance)
     p = build_particles(case)
     st = Stepper(case, p)
     st.step(p, dt)  # first step: AMG set-up and list build, not timed
@@ -141,6 +141,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str) -> dict:
         "spacing": l0,
         "dt": dt,
         "solver": solver,
+        "tolerance": case.solver.tolerance,
         "steps": n_steps,
         "ms_per_step": 1e3 * total / n_steps,
         "ms_per_phase": {k: 1e3 * v / n_steps for k, v in st.timers.items()},
@@ -186,7 +187,7 @@ def _print(res: dict):
         if res.get("seconds_per_phase"):
             print("  seconds per phase: " + ", ".join(f"{k} {v:.1f}" for k, v in res["seconds_per_phase"].items()))
         return
-    print(f"dam break {res['particles']} particles (l0 = {res['spacing']:.3g} m, dt = {res['dt']:.3g} s, {res['solver']}, "
+    print(f"dam break {res['particles']} particles (l0 = {res['spacing']:.3g} m, dt = {res['dt']:.3g} s, {res['solver']} to {res['tolerance']:g}, "
           f"{res['numba_threads']} threads): {res['ms_per_step']:.2f} ms/step over {res['steps']} steps, "
           f"{res['wall_seconds_per_simulated_second']:.1f} s wall per simulated s")
     print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
@@ -206,6 +207,7 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=100, help="timed steps per set-up (default 100)")
     ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per set-up instead of --steps")
     ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
+    ap.add_argument("--tolerance", type=float, default=None, help="solver.tolerance (default: the case-file default)")
     ap.add_argument("--hamada", action="store_true", help="also time `mps run cases/hamada1998.toml`")
     ap.add_argument("--cold-cache", action="store_true", help="use an empty numba cache (true compile time)")
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
@@ -213,7 +215,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
 
     if a.one is not None:
-        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver)))
+        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance)))
         return 0
 
     env = dict(os.environ)
@@ -227,6 +229,8 @@ def main(argv=None):
         cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver]
         if a.sim_time is not None:
             cmd += ["--sim-time", repr(a.sim_time)]
+        if a.tolerance is not None:
+            cmd += ["--tolerance", repr(a.tolerance)]
         out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
         res = json.loads(out.stdout.strip().splitlines()[-1])
         results.append(res)
