@@ -52,7 +52,7 @@ def predict(pos, vel, acc, kind, gravity, dt):
 
 @njit(cache=True, parallel=True)
 def correct(x_star, u_star, acc_p, kind, dt):
-    """Correction (paper eq. 1): u = u* + dt a_p, x = x* + dt^2 a_p; returns (u, x, max fluid speed m/s)."""
+    """Correction (paper eq. 1): u = u* + dt a_p, x = x* + dt^2 a_p; returns (u, x, squared fluid speeds m^2/s^2)."""
     n, dim = x_star.shape
     vel = u_star.copy()
     pos = x_star.copy()
@@ -66,12 +66,12 @@ def correct(x_star, u_star, acc_p, kind, dt):
             pos[i, d] = x_star[i, d] + dt * dt * acc_p[i, d]
             s2 += vel[i, d] * vel[i, d]
         speed2[i] = s2
-    return vel, pos, math.sqrt(speed2.max()) if n > 0 else 0.0
+    return vel, pos, speed2
 
 
 @njit(cache=True, parallel=True)
-def max_displacement(pos, ref):
-    """max_i |pos_i - ref_i| (m)."""
+def displacement2(pos, ref):
+    """|pos_i - ref_i|^2 (m^2) per particle (the maximum is taken outside: numba's max drags in error-message code)."""
     n, dim = pos.shape
     d2 = np.zeros(n)
     for i in prange(n):
@@ -80,7 +80,7 @@ def max_displacement(pos, ref):
             dx = pos[i, d] - ref[i, d]
             s += dx * dx
         d2[i] = s
-    return math.sqrt(d2.max()) if n > 0 else 0.0
+    return d2
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,7 @@ class Stepper:
         """Neighbour lists at the Laplacian and the number-density radius (each plus the skin),
         rebuilt only when some particle moved more than skin/2 since the last build."""
         if self._list is not None:
-            moved = max_displacement(pos, self._list_pos)
+            moved = math.sqrt(float(displacement2(pos, self._list_pos).max(initial=0.0)))
             if moved <= 0.5 * self.c.skin:
                 return self._list
         c = self.c
@@ -224,9 +224,9 @@ class Stepper:
 
         # 9. correction (paper eq. 1)
         acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise)
-        p.velocity, p.position, vmax = correct(x_star, u_star, acc_p, p.kind, dt)
+        p.velocity, p.position, speed2 = correct(x_star, u_star, acc_p, p.kind, dt)
         p.pressure = pressure
         p.number_density = n_star
         p.free_surface = surface
         self._tick("correction", t)
-        return StepInfo(iters, res, float(vmax), int(surface.sum()))
+        return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))

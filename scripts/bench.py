@@ -209,7 +209,7 @@ def main(argv=None):
     ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
     ap.add_argument("--tolerance", type=float, default=None, help="solver.tolerance (default: the case-file default)")
     ap.add_argument("--hamada", action="store_true", help="also time `mps run cases/hamada1998.toml`")
-    ap.add_argument("--cold-cache", action="store_true", help="use an empty numba cache (true compile time)")
+    ap.add_argument("--cold-cache", action="store_true", help="an empty numba cache for every set-up (true compile time)")
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
     a = ap.parse_args(argv)
@@ -218,11 +218,15 @@ def main(argv=None):
         print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance)))
         return 0
 
-    env = dict(os.environ)
-    tmpcache = None
-    if a.cold_cache:
-        tmpcache = tempfile.TemporaryDirectory()
-        env["NUMBA_CACHE_DIR"] = tmpcache.name
+    caches = []
+
+    def child_env():
+        """The environment of one child process: with --cold-cache, its own empty numba cache."""
+        env = dict(os.environ)
+        if a.cold_cache:
+            caches.append(tempfile.TemporaryDirectory())
+            env["NUMBA_CACHE_DIR"] = caches[-1].name
+        return env
     spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s]) for s in a.sizes]
     results = []
     for l0 in spacings:
@@ -231,7 +235,7 @@ def main(argv=None):
             cmd += ["--sim-time", repr(a.sim_time)]
         if a.tolerance is not None:
             cmd += ["--tolerance", repr(a.tolerance)]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=child_env())
         res = json.loads(out.stdout.strip().splitlines()[-1])
         results.append(res)
         if not a.json:
@@ -243,7 +247,7 @@ def main(argv=None):
         k = math.log(r1["ms_per_step"] / r0["ms_per_step"]) / math.log(r1["particles"] / r0["particles"])
         print(f"scaling: time per step ~ N^{k:.2f} from {r0['particles']} to {r1['particles']} particles")
     if a.hamada:
-        res = run_hamada(env)
+        res = run_hamada(child_env())
         results.append(res)
         if not a.json:
             _print(res)
