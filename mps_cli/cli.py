@@ -119,6 +119,22 @@ def info(case_file, overrides):
         _fail(str(exc))
 
 
+@main.command("export")
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--vtu", "vtu", is_flag=True, required=True, help="Write the VTU + PVD series from particles.h5 (the only format for now).")
+@click.option("--out", "out", type=click.Path(file_okay=False), default=None, help="Folder for the files (default: RUN_DIR/vtu).")
+@click.option("--overwrite", is_flag=True, help="Replace VTU files already in the folder.")
+def export(run_dir, vtu, out, overwrite):
+    """Rewrite the VTU + PVD series of RUN_DIR from its HDF5 snapshots (for runs made with output.vtu = false)."""
+    from .export import ExportError, export_vtu
+
+    try:
+        pvd, n = export_vtu(Path(run_dir), Path(out) if out else None, overwrite)
+    except ExportError as exc:
+        _fail(str(exc))
+    click.echo(f"wrote {n} VTU files and {pvd} (open it in ParaView)", err=True)
+
+
 from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; its work is in mps_cli/postprocess/)
 
 main.add_command(postprocess)

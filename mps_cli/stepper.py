@@ -159,6 +159,7 @@ class Stepper:
             if moved <= 0.5 * self.c.skin:
                 return self._list
         c = self.c
+        self._list = None  # free the old lists before the search allocates the new ones (peak memory)
         big, small = max(c.re_lap, c.re_n) + c.skin, c.re_n + c.skin
         *lists, widths = neighbor_lists(pos, big, small, self._widths)
         self._widths = (widths[0] + widths[0] // 8 + 2, widths[1] + widths[1] // 8 + 2)  # buffer widths for the next build
