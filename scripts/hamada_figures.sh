@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate the README's Hamada & Wakamatsu (1998) figures and table:
-#   scripts/hamada_figures.sh [RUN_DIR]          run the case (about 4-5 min on 2 cores), then postprocess
+#   scripts/hamada_figures.sh [RUN_DIR]          run the case (about 1 min on 2 cores), then postprocess
 #   scripts/hamada_figures.sh --no-run [RUN_DIR] postprocess an existing run only
 # Copies the three figures (Fig. 2, 3a, 3b of the reference paper) and the summary into docs/figures/.
 set -euo pipefail
