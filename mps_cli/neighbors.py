@@ -17,6 +17,7 @@ from numba import njit, prange
 
 # cells of radius/2, 5^d of them searched: 25/4 = 6.25 radius^2 of candidates in 2D instead of 9
 CELLS_PER_RADIUS = 2
+MAX_CELLS_PER_PARTICLE = 8  # grid size bound (cells per particle) before outliers are clamped
 
 
 @njit(cache=True)
@@ -25,11 +26,13 @@ def _cell_coords(pos, lo, cell, ncell):
     cc = np.zeros((n, 3), dtype=np.int64)
     for i in range(n):
         for d in range(dim):
-            c = int((pos[i, d] - lo[d]) / cell)
-            if c < 0:
-                c = 0
-            if c >= ncell[d]:
+            x = (pos[i, d] - lo[d]) / cell  # clamped in floating point: monotonic even for huge values
+            if x >= ncell[d]:
                 c = ncell[d] - 1
+            elif x >= 0.0:
+                c = int(x)
+            else:  # below the grid (or NaN)
+                c = 0
             cc[i, d] = c
     return cc
 
@@ -126,8 +129,15 @@ def neighbor_lists(pos: np.ndarray, radius: float, small_radius: float, capacity
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     n, dim = pos.shape
     lo, hi = pos.min(axis=0), pos.max(axis=0)
-    ncell = np.ones(3, dtype=np.int64)
     cell = radius / CELLS_PER_RADIUS
+    if np.prod(np.maximum(1.0, (hi - lo) / cell + 1.0)) > MAX_CELLS_PER_PARTICLE * n + 4096:
+        # a few particles far away (a blow-up, a splash) would make the grid huge: grid the bulk only.
+        # Particles outside it are clamped into the edge cells, which keeps every pair within `radius`
+        # in cells within reach of each other (clamping moves no pair apart), so the lists stay exact.
+        lo, hi = np.quantile(pos, 0.001, axis=0), np.quantile(pos, 0.999, axis=0)
+        span = np.minimum((hi - lo) / cell + 1.0, (MAX_CELLS_PER_PARTICLE * n + 4096) ** (1.0 / dim))
+        hi = lo + (span - 1.0) * cell
+    ncell = np.ones(3, dtype=np.int64)
     ncell[:dim] = np.maximum(1, ((hi - lo) / cell).astype(np.int64) + 1)
     cc = _cell_coords(pos, lo, cell, ncell)
     cell_start, order = _bin_particles(cc, ncell)

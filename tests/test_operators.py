@@ -92,3 +92,16 @@ def test_viscous_term_of_linear_velocity_vanishes():
     start, index = neighbor_list(pos, re)
     a = op.viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, 0)
     assert np.abs(a[interior(pos, re)]).max() < 1e-12
+
+
+def test_neighbor_search_with_far_outliers_stays_exact_and_small():
+    """A few particles thrown far away (a splash, a blow-up) must not blow up the cell grid; lists stay exact."""
+    rng = np.random.default_rng(3)
+    pos = rng.random((2000, 2))
+    pos[:3] = [[1e6, -5e5], [1e6 + 0.01, -5e5], [-3e7, 2.0]]  # two outliers close to each other, one alone
+    radius = 0.05
+    start, index = neighbor_list(pos, radius)
+    ref = brute_force_neighbors(pos, radius)
+    got = [set(int(j) for j in index[start[i]:start[i + 1]]) for i in range(len(pos))]
+    assert got == ref
+    assert got[0] == {1} and got[2] == set()
