@@ -81,7 +81,7 @@ def run(case_file, out, end_time, overrides, overwrite, force, resume_dir, quiet
             if not quiet:
                 click.echo(f"mps {__version__}: case '{case.name}' -> {out}", err=True)
                 click.echo(rep["summary"], err=True)
-            manifest = run_case(case, out, overwrite=overwrite, quiet=quiet, command=sys.argv)
+            manifest = run_case(case, out, overwrite=overwrite, quiet=quiet, command=sys.argv, overrides=overrides)
     except (CaseError, RunDirectoryError) as exc:
         _fail(str(exc))
     except SimulationFailed as exc:

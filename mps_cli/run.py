@@ -113,7 +113,7 @@ def _install_stop_handlers(sim: Simulation) -> dict:
 
 
 def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False, command: list[str] | None = None,
-             particles: Particles | None = None, log=None) -> dict:
+             particles: Particles | None = None, log=None, overrides: list[str] | None = None) -> dict:
     """Run a case into a new run directory `out`; returns the manifest.
 
     Raises SimulationFailed or SimulationInterrupted after recording it (snapshot and run.json).
@@ -126,6 +126,7 @@ def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False
         {
             "mps_cli_version": __version__,
             "command": command if command is not None else sys.argv,
+            "overrides": list(overrides or []),  # the --set KEY=VALUE applied to the case file, in order
             "case": case.name,
             "case_source": case.source,
             "python": platform.python_version(),

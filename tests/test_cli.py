@@ -23,6 +23,7 @@ def test_run_writes_a_complete_run_directory(tmp_path):
     assert res.exit_code == 0, res.output
     manifest = json.loads((out / "run.json").read_text())
     assert manifest["completed"] is True and manifest["steps"] > 0
+    assert manifest["overrides"] == ["time.end_time=0.02", "time.output_interval=0.01"]  # --set, recorded
     assert set(manifest["seconds_per_phase"]) >= {"neighbours", "explicit", "assembly", "solve", "correction", "output"}
     resolved = tomllib.loads((out / "case.toml").read_text())
     assert resolved["time"]["end_time"] == 0.02 and "tolerance" in resolved["solver"]
