@@ -66,8 +66,8 @@ def test_hydrostatic_pressure(hydrostatic):
     assert abs(p_mean / p_exact - 1) < 0.03, (p_mean, p_exact)  # issue "The core": within 3%
 
 
-@pytest.mark.xfail(reason="known defect: particle-scale noise (rms speed 0.09-0.16 m/s depending on the run) and, in "
-                   "some runs, a surface particle kicked out of the tank; README, Known limitations", strict=False)
+@pytest.mark.xfail(reason="known defect: particle-scale noise (rms speed 0.065-0.09 m/s, max 0.4-1.4 m/s at the surface) "
+                   "and, in some runs, a surface particle kicked out of the tank; README, Known limitations", strict=False)
 def test_hydrostatic_surface_still(hydrostatic):
     l0, rec = hydrostatic
     assert all(r[4] for r in rec), "a particle left the tank"
