@@ -76,6 +76,7 @@ class SolverConfig:
     relaxation: float  # gamma of the pressure source
     compressibility: float  # alpha, 1/Pa, diagonal term of the pressure equation
     clip_negative_pressure: bool
+    gradient_correction: bool  # corrected pressure gradient (Khayyer & Gotoh 2011) away from the free surface
     linear_solver: str
     tolerance: float  # relative residual of the pressure solve
     max_iterations: int
@@ -191,6 +192,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "relaxation": Key("float", None, in_range(0.0, 1.0)),
         "compressibility": Key("float", 1.0e-9, non_negative),
         "clip_negative_pressure": Key("bool", True),
+        "gradient_correction": Key("bool", False),
         "linear_solver": Key("choice", "amg", choices=LINEAR_SOLVERS),
         "tolerance": Key("float", 1.0e-6, in_range(1e-16, 0.1)),  # README, Performance: what validation needs
         "max_iterations": Key("int", 2000, lambda v: None if v >= 1 else "must be >= 1"),

@@ -179,7 +179,66 @@ def local_minimum(pos, pressure, kind, start, index, re):
 
 
 @njit(cache=True, parallel=True)
-def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise):
+def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
+    """Inverse of M_i = (d/n0) sum_j w_ij r_ij (x) r_ij / |r_ij|^2 for fluid particles (dim x dim per particle).
+
+    The MPS gradient of a linear field P = g . r is M_i g, exact only where
+    M_i = I (a full, regular lattice); multiplying the gradient by M_i^-1 makes
+    it exact for any arrangement (the corrective matrix of Khayyer & Gotoh
+    2011, after Randles & Libersky 1996). Dummy particles are left out, as in
+    the gradient itself. Free-surface particles, and particles whose M_i has an
+    eigenvalue below `min_eigen` (half-empty neighbourhoods), keep the identity:
+    the inverse would amplify their one-sided sums.
+    """
+    n, dim = pos.shape
+    out = np.zeros((n, dim, dim))
+    for i in prange(n):
+        for d in range(dim):
+            out[i, d, d] = 1.0
+        if kind[i] != FLUID or surface[i]:
+            continue
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] == DUMMY:
+                continue
+            r2 = distance2(pos, i, j)
+            r = math.sqrt(r2)
+            if r >= re or r2 == 0.0:
+                continue
+            c = dim / n0 * weight(r, re) / r2
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
+            m00 += c * dx * dx
+            m01 += c * dx * dy
+            m11 += c * dy * dy
+            m02 += c * dx * dz
+            m12 += c * dy * dz
+            m22 += c * dz * dz
+        if dim == 2:
+            tr, det = m00 + m11, m00 * m11 - m01 * m01
+            lam_min = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
+            if lam_min < min_eigen:
+                continue
+            out[i, 0, 0], out[i, 0, 1] = m11 / det, -m01 / det
+            out[i, 1, 0], out[i, 1, 1] = -m01 / det, m00 / det
+        else:
+            c00, c01, c02 = m11 * m22 - m12 * m12, m02 * m12 - m01 * m22, m01 * m12 - m02 * m11
+            det = m00 * c00 + m01 * c01 + m02 * c02
+            # smallest eigenvalue bounded below by det / (largest eigenvalue)^2 <= Gershgorin bound
+            g = max(abs(m00) + abs(m01) + abs(m02), abs(m01) + abs(m11) + abs(m12), abs(m02) + abs(m12) + abs(m22))
+            if det <= 0.0 or det / (g * g) < min_eigen:
+                continue
+            c11, c12, c22 = m00 * m22 - m02 * m02, m01 * m02 - m00 * m12, m00 * m11 - m01 * m01
+            out[i, 0, 0], out[i, 0, 1], out[i, 0, 2] = c00 / det, c01 / det, c02 / det
+            out[i, 1, 0], out[i, 1, 1], out[i, 1, 2] = c01 / det, c11 / det, c12 / det
+            out[i, 2, 0], out[i, 2, 1], out[i, 2, 2] = c02 / det, c12 / det, c22 / det
+    return out
+
+
+@njit(cache=True, parallel=True)
+def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, minv):
     """a_i = -(1/rho) <grad P>_i (m/s^2) for fluid particles.
 
     <grad P>_i = (d/n0) sum_j (P_j - P^_i) r_ij w_ij / |r_ij|^2 with P^_i the
@@ -188,10 +247,13 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     Dummy particles carry no pressure and are skipped. With `pairwise`, 1/rho is
     2/(rho_i + rho_j) inside the sum (the same factor as in the pressure
     equation, so the correction is consistent across a density interface).
+    `minv` (n, d, d): the corrective matrices of :func:`gradient_correction`
+    applied to each particle's sum, or an empty array for none.
     """
     n, dim = pos.shape
     out = np.zeros((n, dim))
     p_hat = local_minimum(pos, pressure, kind, start, index, re)
+    corrected = minv.shape[0] == n
     for i in prange(n):
         if kind[i] != FLUID:
             continue
@@ -211,6 +273,12 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
             f = (pressure[j] - pmin) / r2 * weight(r, re) * inv_rho
             for d in range(dim):
                 out[i, d] -= dim / n0 * f * (pos[j, d] - pos[i, d])
+        if corrected:
+            a0 = out[i, 0]
+            a1 = out[i, 1]
+            a2 = out[i, 2] if dim == 3 else 0.0
+            for d in range(dim):
+                out[i, d] = minv[i, d, 0] * a0 + minv[i, d, 1] * a1 + (minv[i, d, 2] * a2 if dim == 3 else 0.0)
     return out
 
 

@@ -105,3 +105,26 @@ def test_neighbor_search_with_far_outliers_stays_exact_and_small():
     got = [set(int(j) for j in index[start[i]:start[i + 1]]) for i in range(len(pos))]
     assert got == ref
     assert got[0] == {1} and got[2] == set()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_corrected_gradient_of_linear_field_is_exact_on_disordered_particles(dim):
+    """Khayyer & Gotoh (2011) corrective matrix: M_i^-1 <grad phi>_i is exact for a linear phi, any arrangement."""
+    l0 = 0.01
+    rng = np.random.default_rng(7)
+    k = 14 if dim == 2 else 7
+    grids = np.meshgrid(*([np.arange(k) * l0] * dim), indexing="ij")
+    pos = np.stack([g.ravel() for g in grids], axis=1) + rng.uniform(-0.2, 0.2, (k**dim, dim)) * l0
+    re = 2.1 * l0
+    n0, _, _ = op.lattice_constants(re, l0, dim)
+    grad = np.array([3.0, -2.0, 0.5][:dim])
+    phi = pos @ grad + 1.0
+    start, index = neighbor_list(pos, re)
+    kind = np.zeros(len(pos), dtype=np.int8)
+    surface = np.zeros(len(pos), dtype=np.bool_)
+    raw = op.scalar_gradient(pos, phi, start, index, re, n0)
+    minv = op.gradient_correction(pos, kind, surface, start, index, re, n0, 0.5)
+    corrected = np.einsum("nij,nj->ni", minv, raw)
+    inner = interior(pos, re + 0.2 * l0)
+    assert np.abs(raw[inner] - grad).max() > 1e-2  # the standard gradient is off on disordered particles
+    assert np.allclose(corrected[inner], grad, atol=1e-9)  # round-off only
