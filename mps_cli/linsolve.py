@@ -126,6 +126,9 @@ class LinearSolver:
     def solve(self, A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, int, float]:
         raise NotImplementedError
 
+    def reset(self) -> None:
+        """Forget any state carried from solve to solve (a resumed run starts from here)."""
+
     @staticmethod
     def residual(A, x, b) -> float:
         bn = np.linalg.norm(b)
@@ -373,6 +376,12 @@ class AMGCG(LinearSolver):
         self._base_iterations = None
         self._excess_iterations = 0
         self.setups = 0
+
+    def reset(self):
+        self._h = None
+        self._shape = None
+        self._base_iterations = None
+        self._excess_iterations = 0
 
     def _build(self, A):
         import pyamg

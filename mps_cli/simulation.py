@@ -30,7 +30,6 @@ from typing import Callable
 import numpy as np
 
 from .case import Case
-from .linsolve import make_solver
 from .operators import FLUID
 from .particles import Particles, reference_speed, wave_speed
 from .stepper import Stepper
@@ -184,11 +183,11 @@ class Simulation:
     # ------------------------------------------------------------ checkpoint state
     def checkpoint_state(self) -> dict:
         """Everything besides the particle arrays that the next step depends on (written into each snapshot)."""
-        ref = getattr(self.stepper, "_list_pos", None)  # positions of the last neighbour-list build
+        ref = self.stepper.neighbour_reference()  # positions of the last neighbour-list build
         return {
             "time": self.t, "step": self.step_count, "dt": self.dt, "max_speed": self.speed,
             "frozen": self.frozen.copy(),
-            "neighbour_reference": None if ref is None else ref.copy(),
+            "neighbour_reference": ref,
         }
 
     def restore(self, state: dict) -> None:
@@ -198,18 +197,14 @@ class Simulation:
         self.frozen = np.asarray(state["frozen"], dtype=bool).copy()
         self.frozen_position = self.p.position.copy()
         ref = state.get("neighbour_reference")
-        if ref is not None and hasattr(self.stepper, "_list_pos"):
-            # rebuild the list exactly as it was: same reference positions, same build
-            rebuilds = self.stepper.rebuilds
-            self.stepper._list = None
-            self.stepper._neighbors(np.ascontiguousarray(ref, dtype=np.float64))
-            self.stepper.rebuilds = rebuilds
+        if ref is not None:  # rebuild the lists exactly as they were: same reference positions, same build
+            self.stepper.restore_neighbours(ref)
         self._reset_solver()
 
     def _reset_solver(self) -> None:
-        """A fresh linear solver and a re-seeded numpy RNG: the state a resumed run starts from."""
-        s = self.case.solver
-        self.stepper.solver = make_solver(s.linear_solver, s.tolerance, s.max_iterations)
+        """A linear solver without carried state and a re-seeded numpy RNG (pyamg's setup draws from it):
+        the state a resumed run starts from."""
+        self.stepper.solver.reset()
         np.random.seed(self.step_count % 2**32)
 
     def _output(self) -> None:

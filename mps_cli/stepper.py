@@ -168,6 +168,21 @@ class Stepper:
         self.rebuilds += 1
         return self._list
 
+    # ------------------------------------------------------------------ checkpoint state
+    def neighbour_reference(self) -> np.ndarray | None:
+        """Positions (m) at the last neighbour-list build, or None: what a checkpoint keeps to rebuild the same lists."""
+        return None if self._list_pos is None else self._list_pos.copy()
+
+    def restore_neighbours(self, reference: np.ndarray) -> None:
+        """Rebuild the lists at `reference` (from :meth:`neighbour_reference`), as the original run built them.
+
+        The rebuild count is left as it was, so a resumed run counts like an uninterrupted one.
+        """
+        rebuilds = self.rebuilds
+        self._list = None
+        self._neighbors(np.ascontiguousarray(reference, dtype=np.float64))
+        self.rebuilds = rebuilds
+
     # ------------------------------------------------------------------ step
     def step(self, p: Particles, dt: float) -> StepInfo:
         c, s = self.c, self.case.solver
