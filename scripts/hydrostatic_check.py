@@ -3,6 +3,7 @@
 
     python scripts/hydrostatic_check.py                              # the shipped case, to 1.5 s
     python scripts/hydrostatic_check.py --end-time 4 --set solver.gradient_correction=true
+    python scripts/hydrostatic_check.py --set 'fluid[0].max=[0.3, 0.2]' --set 'tank.max=[0.3, 0.3]'   # another tank
     NUMBA_NUM_THREADS=1 python scripts/hydrostatic_check.py --set solver.tolerance=1e-6
 
 Prints, every 0.1 s, the rms and maximum fluid speed and where the fastest
@@ -28,7 +29,6 @@ from mps_cli.particles import build_particles
 from mps_cli.simulation import Simulation
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "hydrostatic.toml"
-RHO, G, H, W = 1000.0, 9.81, 0.3, 0.4  # the case: water 0.3 m deep in a tank 0.4 m wide
 
 
 def main(argv=None):
@@ -38,6 +38,10 @@ def main(argv=None):
     a = ap.parse_args(argv)
     case = load_case(CASE, [f"time.end_time={a.end_time}", "time.output_interval=0.02", *a.overrides])
     l0 = case.spacing
+    block = case.blocks[0]  # one block of water resting on the tank floor (overrides may resize it)
+    RHO, G = case.materials[0].density, abs(case.gravity[-1])
+    H, W = block.max[1] - case.tank.min[1], case.tank.max[0] - case.tank.min[0]
+    print(f"water {H:g} m deep in a tank {W:g} m wide, l0 = {l0:g} m")
     p = build_particles(case)
     rows = []
 
