@@ -25,10 +25,31 @@ class CaseError(ValueError):
 # Frozen configuration
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
+class Rheology:
+    """``[materials.<name>.rheology]``: the material's model (README, "Consolidation of liquefied sand").
+
+    ``newtonian`` (default): the constant ``kinematic_viscosity``. ``liquefied``:
+    the same viscosity (not yet coupled to the pore pressure) plus an excess
+    pore pressure per particle that dissipates by consolidation (Terzaghi 1943,
+    ``mps_cli/consolidation.py``).
+    """
+
+    model: str = "newtonian"  # "newtonian" | "liquefied"
+    consolidation_coefficient: float | None = None  # c_v, m^2/s (liquefied)
+    initial_pore_pressure_ratio: float = 1.0  # u_e0 / sigma'_v0, 0..1 (liquefied)
+    initial_pore_pressure: str = "geostatic"  # profile of u_e0: "geostatic" | "uniform" (liquefied)
+
+    @property
+    def liquefied(self) -> bool:
+        return self.model == "liquefied"
+
+
+@dataclass(frozen=True)
 class Material:
     name: str
-    density: float  # kg/m^3
+    density: float  # kg/m^3 (liquefied: the saturated density rho_sat)
     kinematic_viscosity: float  # m^2/s
+    rheology: Rheology = field(default_factory=Rheology)
 
 
 @dataclass(frozen=True)
@@ -129,7 +150,7 @@ _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 @dataclass(frozen=True)
 class Key:
-    kind: str  # "float" | "int" | "bool" | "str" | "vector" | "choice"
+    kind: str  # "float" | "int" | "bool" | "str" | "vector" | "choice" | "table" (a sub-table, parsed by its owner)
     default: Any = REQUIRED
     check: Callable[[Any], str | None] | None = None  # returns a message if bad
     choices: tuple[str, ...] = ()
@@ -209,7 +230,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
 MATERIAL_KEYS = {
     "density": Key("float", REQUIRED, positive, doc="kg/m^3"),
     "kinematic_viscosity": Key("float", REQUIRED, non_negative, doc="m^2/s"),
+    "rheology": Key("table", None, doc="[materials.<name>.rheology], RHEOLOGY_KEYS"),
 }
+# [materials.<name>.rheology]; every key but `model` belongs to model = "liquefied" (consolidation.py)
+RHEOLOGY_MODELS = ("newtonian", "liquefied")
+PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
+RHEOLOGY_KEYS = {
+    "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS),
+    "consolidation_coefficient": Key("float", None, positive, doc="c_v, m^2/s"),
+    "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0), doc="u_e0 / sigma'_v0"),
+    "initial_pore_pressure": Key("choice", "geostatic", choices=PORE_PRESSURE_PROFILES),
+}
+LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
+PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
 FREE_TABLES = ("reference", "postprocess")
 TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid") + FREE_TABLES
@@ -308,7 +341,8 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     materials = []
     for mname, mraw in mats_raw.items():
         m = _table(ctx, f"materials.{mname}", mraw, MATERIAL_KEYS, dim)
-        materials.append(Material(mname, m["density"], m["kinematic_viscosity"]))
+        rheology = _rheology(ctx, f"materials.{mname}", m["rheology"], m["density"], dim)
+        materials.append(Material(mname, m["density"], m["kinematic_viscosity"], rheology))
     names = [m.name for m in materials]
 
     # fluid blocks
@@ -370,6 +404,25 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         postprocess=dict(raw.get("postprocess", {})),
         source=source,
     )
+
+
+def _rheology(ctx: _Ctx, path: str, raw, density: float, dim: int) -> Rheology:
+    """The ``[<path>.rheology]`` table; liquefied-only keys are refused for model = "newtonian"."""
+    if raw is None:
+        return Rheology()
+    r = _table(ctx, f"{path}.rheology", raw, RHEOLOGY_KEYS, dim)
+    if r["model"] != "liquefied":
+        for k in LIQUEFIED_ONLY:
+            if k in raw:
+                ctx.fail(f"{path}.rheology.{k}", f"only used with model = \"liquefied\" (model is {r['model']!r})")
+        return Rheology(model=r["model"])
+    if r["consolidation_coefficient"] is None:
+        ctx.fail(f"{path}.rheology.consolidation_coefficient",
+                 "missing required key (model = \"liquefied\" needs c_v > 0, m^2/s)")
+    if density <= PORE_WATER_DENSITY:
+        ctx.fail(f"{path}.density", f"{density:g} kg/m^3: model = \"liquefied\" needs the saturated density above the "
+                 f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
+    return Rheology(**r)
 
 
 def _fmt_vec(v) -> str:
@@ -473,6 +526,14 @@ def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
     return parse_case(raw, str(path))
 
 
+def _material_dict(m: Material) -> dict:
+    """A material as written to case.toml; the rheology table only when it is not the default (newtonian)."""
+    d: dict[str, Any] = {"density": m.density, "kinematic_viscosity": m.kinematic_viscosity}
+    if m.rheology != Rheology():
+        d["rheology"] = {k: v for k, v in m.rheology.__dict__.items() if v is not None}
+    return d
+
+
 def case_to_dict(case: Case) -> dict:
     """The fully resolved case as a TOML-ready dictionary (every default written out)."""
 
@@ -483,9 +544,7 @@ def case_to_dict(case: Case) -> dict:
         "case": {"name": case.name, "dimension": case.dimension, "description": case.description},
         "particles": {"spacing": case.spacing},
         "physics": {"gravity": vec(case.gravity)},
-        "materials": {
-            m.name: {"density": m.density, "kinematic_viscosity": m.kinematic_viscosity} for m in case.materials
-        },
+        "materials": {m.name: _material_dict(m) for m in case.materials},
         "fluid": [{"material": b.material, "min": vec(b.min), "max": vec(b.max)} for b in case.blocks],
         "tank": {
             "min": vec(case.tank.min),

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import consolidation
 from .case import Case
 from .operators import DUMMY, FLUID, WALL
 
@@ -30,6 +31,10 @@ class Particles:
     density: np.ndarray  # (N,) kg/m^3 (walls: that of the fluid they touch)
     viscosity: np.ndarray  # (N,) kinematic viscosity m^2/s (0 for walls)
     free_surface: np.ndarray  # (N,) bool, from the last pressure solve
+    # liquefied materials only (consolidation.py), else None: excess pore pressure u_e and the initial
+    # vertical effective stress sigma'_v0, (N,) Pa each, 0 outside the liquefied materials
+    pore_pressure: np.ndarray | None = None
+    effective_stress0: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -102,8 +107,12 @@ def build_particles(case: Case) -> Particles:
     density = np.where(material >= 0, dens[np.maximum(material, 0)], dens.min() if len(dens) else 1000.0)
     viscosity = np.where(material >= 0, visc[np.maximum(material, 0)], 0.0)
     n = len(pos)
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    u0 = sigma0 = None
+    if consolidation.active(case):  # initial excess pore pressure from the initial geometry
+        u0, sigma0 = consolidation.initial_state(case, pos, material, kind)
     return Particles(
-        position=np.ascontiguousarray(pos, dtype=np.float64),
+        position=pos,
         velocity=np.zeros((n, dim)),
         pressure=np.zeros(n),
         number_density=np.zeros(n),
@@ -112,6 +121,8 @@ def build_particles(case: Case) -> Particles:
         density=density.astype(np.float64),
         viscosity=viscosity.astype(np.float64),
         free_surface=np.zeros(n, dtype=bool),
+        pore_pressure=u0,
+        effective_stress0=sigma0,
     )
 
 

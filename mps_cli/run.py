@@ -36,6 +36,7 @@ import tomli_w
 
 from . import __version__
 from .case import Case, CaseError, apply_overrides, case_to_dict, load_raw, parse_case
+from .consolidation import pore_pressure_ratio
 from .output.hdf5 import HDF5Writer, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
 from .particles import Particles, build_particles
@@ -163,11 +164,15 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
         idx = h5.count
         h5.write(parts, t, step, status, sim.checkpoint_state())
         if vtu is not None:
-            vtu.write(idx, t, parts.position, {
+            fields = {
                 "velocity": parts.velocity, "pressure": parts.pressure, "number_density": parts.number_density,
                 "free_surface": parts.free_surface.astype(np.int8), "material": static["material"],
                 "kind": static["kind"].astype(np.int32), "frozen": sim.frozen.astype(np.int8),
-            })
+            }
+            if parts.pore_pressure is not None:  # liquefied materials (consolidation.py)
+                fields["pore_pressure"] = parts.pore_pressure
+                fields["pore_pressure_ratio"] = pore_pressure_ratio(parts.pore_pressure, parts.effective_stress0)
+            vtu.write(idx, t, parts.position, fields)
         manifest.update(steps=step, simulated_time=t, snapshots=h5.count, frozen_particles=int(sim.frozen.sum()))
         timers_out["output"] += time.perf_counter() - t0
 
@@ -343,6 +348,11 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
     p.free_surface = arr["free_surface"].astype(bool)
     if "density" in arr:
         p.density = np.ascontiguousarray(arr["density"], dtype=np.float64)
+    if p.pore_pressure is not None:  # liquefied materials: u_e as written; sigma'_v0 rebuilt from the geometry
+        if "pore_pressure" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no pore_pressure for the liquefied material(s); "
+                                    "cannot resume")
+        p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
     ref = arr.get("neighbour_reference")
     state = {
         "time": t_last, "step": int(attrs["step"]), "dt": float(attrs.get("dt", case.time.step)),

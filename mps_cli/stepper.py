@@ -12,6 +12,8 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 7. assemble     pressure Poisson equation as a sparse matrix  (pressure.py)
 8. solve        linear solver by name                          (linsolve.py)
 9. correct      u = u* - dt/rho grad P, x = x* + dt (u - u*)  (paper eq. 1)
+10. consolidation  excess pore pressure of liquefied materials, du_e/dt = c_v lap u_e
+                   (consolidation.py; only when some material is liquefied)
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from . import consolidation as cons
 from . import operators as op
 from . import pressure as ppe
 from .case import Case
@@ -144,6 +147,12 @@ class Stepper:
         self._list_pos = None  # positions at the last build
         self._widths = (0, 0)  # neighbour-buffer widths of the next build (from the last one)
         self.rebuilds = 0
+        # 10. consolidation of liquefied materials; None (and no cost) when there are none
+        self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
+                              if cons.active(case) else None)
+        if self.consolidation is not None and particles.pore_pressure is None:  # particles not from build_particles
+            particles.pore_pressure, particles.effective_stress0 = cons.initial_state(
+                case, particles.position, particles.material, particles.kind)
 
     # ------------------------------------------------------------------ helpers
     def _tick(self, name: str, t0: float) -> float:
@@ -246,5 +255,10 @@ class Stepper:
         p.pressure = pressure
         p.number_density = n_star
         p.free_surface = surface
-        self._tick("correction", t)
+        t = self._tick("correction", t)
+
+        # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
+        if self.consolidation is not None:
+            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, surface, start, index, dt)
+            self._tick("consolidation", t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))

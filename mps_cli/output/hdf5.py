@@ -14,6 +14,8 @@ Layout (documented in the README; fields may be added, never renamed)::
         density           (N,) kg/m^3 (walls: that of the fluid they last touched)
         frozen            (N,) int8    1: left the domain, frozen
         neighbour_reference (N, dim) m positions of the last neighbour-list build (NaN before the first)
+        pore_pressure     (N,) Pa      excess pore pressure u_e   } only when a material is liquefied
+        pore_pressure_ratio (N,)       u_e / sigma'_v0            } (consolidation.py); 0 elsewhere
 
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
@@ -28,6 +30,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..consolidation import pore_pressure_ratio
 from ..particles import Particles
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "number_density", "free_surface")
@@ -76,6 +79,10 @@ class HDF5Writer:
             g.create_dataset("density", data=particles.density, **self.opts)
             g.create_dataset("frozen", data=np.asarray(state.get("frozen", np.zeros(n, bool))).astype(np.int8), **self.opts)
             g.create_dataset("neighbour_reference", data=np.full((n, dim), np.nan) if ref is None else ref, **self.opts)
+            if particles.pore_pressure is not None:  # liquefied materials (consolidation.py)
+                g.create_dataset("pore_pressure", data=particles.pore_pressure, **self.opts)
+                g.create_dataset("pore_pressure_ratio", data=pore_pressure_ratio(
+                    particles.pore_pressure, particles.effective_stress0), **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name

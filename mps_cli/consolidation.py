@@ -1,0 +1,212 @@
+"""Excess pore-pressure consolidation of liquefied materials (``rheology.model = "liquefied"``).
+
+Every particle of a liquefied material carries an excess pore pressure u_e (Pa)
+that dissipates by Terzaghi's consolidation equation (Terzaghi 1943,
+*Theoretical Soil Mechanics*, ch. XIII), here in d dimensions:
+
+    du_e/dt = c_v lap u_e,        c_v: the material's consolidation_coefficient (m^2/s)
+
+Space: the MPS Laplacian (Koshizuka & Oka 1996, Nucl. Sci. Eng. 123:421, eq. 13)
+at the Laplacian radius ``re_laplacian``,
+
+    <lap u>_i = (2d / (n0 lambda)) sum_j (u_j - u_i) w_ij,
+
+summed over neighbours j of the *same material* only. Leaving out wall,
+dummy and other-material neighbours is the impervious (Neumann, no-flux)
+condition at walls. Drainage (Dirichlet, u_e = 0): a liquefied particle on
+the free surface of the pressure equation (``n* < beta n0``) or with a fluid
+particle of another material (e.g. water) closer than 1.5 l0 is drained: the
+sand surface and the sand-water interface. The drained boundary therefore lies
+at the centres of the drained particles.
+
+Time: backward Euler, so a large c_v never limits the step (the explicit limit
+would be dt <= lambda / (4 d c_v)):
+
+    u_i^{n+1} + dt c_v (2d/(n0 lambda)) sum_j w_ij (u_i^{n+1} - u_j^{n+1}) = u_i^n
+
+over the undrained liquefied particles (drained ones eliminated, u_j = 0),
+assembled straight into CSR like ``pressure.py``. The matrix is symmetric (one
+c_v per material, w_ij = w_ji) and strictly diagonally dominant; Jacobi-CG
+(``linsolve.make_solver("cg")``) solves it in a few iterations, warm-started
+from u_e^n.
+
+Initial state, computed from the initial geometry (:func:`initial_state`): the
+initial vertical effective stress sigma'_v0 = (rho_sat - rho_w) |g| z with
+rho_sat the material's density, rho_w = 1000 kg/m^3 (``case.PORE_WATER_DENSITY``)
+and z the depth below the material's surface in the particle's column (the
+particles of that material in the same l0-wide vertical column; the surface is
+the highest one's centre plus l0/2, so the top particle has z = l0/2). Then
+u_e0 = ratio sigma'_v0 (``initial_pore_pressure = "geostatic"``, the default) or
+u_e0 = ratio max(sigma'_v0) for every particle of the material
+(``"uniform"``: the one-dimensional Terzaghi problem, for validation). The
+vertical is the last coordinate axis.
+
+Not coupled yet: u_e is computed and written to the snapshots, but it does not
+change the viscosity; the liquefied material flows with its
+``kinematic_viscosity`` like a newtonian one (the rheology coupling is the
+next step of issue 8).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit, prange
+
+from .case import PORE_WATER_DENSITY, Case
+from .linsolve import make_solver
+from .operators import FLUID, distance2, weight
+
+DRAIN_DISTANCE = 1.5  # x l0: a liquefied particle with another material's fluid particle this close is drained
+TOLERANCE = 1e-10  # relative residual of the consolidation solve (it costs a few CG iterations)
+
+
+def liquefied_materials(case: Case) -> np.ndarray:
+    """(n_materials,) bool: which materials are liquefied."""
+    return np.array([m.rheology.liquefied for m in case.materials], dtype=np.bool_)
+
+
+def active(case: Case) -> bool:
+    """True when some material is liquefied (else no pore pressure is carried, computed or written)."""
+    return bool(liquefied_materials(case).any())
+
+
+def initial_state(case: Case, position: np.ndarray, material: np.ndarray, kind: np.ndarray):
+    """(u_e0, sigma'_v0), each (N,) Pa, zero outside the liquefied materials; see the module docstring."""
+    n, dim = position.shape
+    l0 = case.spacing
+    g = math.sqrt(sum(x * x for x in case.gravity))
+    u0, sigma0 = np.zeros(n), np.zeros(n)
+    for k, m in enumerate(case.materials):
+        if not m.rheology.liquefied:
+            continue
+        sel = np.flatnonzero((material == k) & (kind == FLUID))
+        if sel.size == 0:
+            continue
+        pos = position[sel]
+        horizontal, vertical = pos[:, : dim - 1], pos[:, dim - 1]
+        cols = np.rint((horizontal - horizontal.min(axis=0)) / l0).astype(np.int64)  # column of each particle
+        _, col = np.unique(cols, axis=0, return_inverse=True)
+        col = col.ravel()
+        top = np.full(col.max() + 1, -np.inf)
+        np.maximum.at(top, col, vertical)
+        depth = top[col] + 0.5 * l0 - vertical  # m below the material's surface in the column
+        s = (m.density - PORE_WATER_DENSITY) * g * depth
+        sigma0[sel] = s
+        r = m.rheology
+        u0[sel] = r.initial_pore_pressure_ratio * (s.max() if r.initial_pore_pressure == "uniform" else s)
+    return u0, sigma0
+
+
+def pore_pressure_ratio(u: np.ndarray, sigma0: np.ndarray) -> np.ndarray:
+    """u_e / sigma'_v0 per particle (1 = fully liquefied at the initial stress; 0 where sigma'_v0 = 0)."""
+    out = np.zeros_like(u)
+    np.divide(u, sigma0, out=out, where=sigma0 > 0.0)
+    return out
+
+
+# ------------------------------------------------------------------ kernels
+@njit(cache=True, parallel=True)
+def _drained(pos, material, kind, liquefied, surface, start, index, r_drain):
+    """Per particle: 1 for a drained liquefied particle (free surface, or another material's fluid within r_drain),
+    0 for an undrained one, -1 for every other particle."""
+    n = pos.shape[0]
+    out = np.full(n, -1, dtype=np.int8)
+    r2max = r_drain * r_drain
+    for i in prange(n):
+        if kind[i] != FLUID or material[i] < 0 or not liquefied[material[i]]:
+            continue
+        d = 1 if surface[i] else 0
+        if d == 0:
+            for q in range(start[i], start[i + 1]):
+                j = index[q]
+                if kind[j] == FLUID and material[j] != material[i] and distance2(pos, i, j) < r2max:
+                    d = 1
+                    break
+        out[i] = d
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _count_rows(pos, material, rows, row_of, start, index, re, nnz):
+    """nnz[r + 1] = 1 + undrained same-material neighbours within re of the r-th unknown."""
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        c = 1
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if row_of[j] >= 0 and material[j] == material[i] and distance2(pos, i, j) < re * re:
+                c += 1
+        nnz[r + 1] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(pos, material, kind, rows, row_of, start, index, re, coef, indptr, cols, vals):
+    """Row r: 1 + sum_j coef_i w_ij on the diagonal, -coef_i w_ij for undrained j (coef_i = dt c_v 2d/(n0 lambda))."""
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        k = indptr[r]
+        cols[k] = r
+        diag = 1.0
+        k += 1
+        ci = coef[material[i]]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != FLUID or material[j] != material[i]:
+                continue
+            d2 = distance2(pos, i, j)
+            if d2 >= re * re:
+                continue
+            c = ci * weight(math.sqrt(d2), re)
+            diag += c
+            if row_of[j] >= 0:
+                cols[k] = row_of[j]
+                vals[k] = -c
+                k += 1
+        vals[indptr[r]] = diag
+
+
+class Consolidation:
+    """One backward-Euler consolidation step per time step for the liquefied materials (module docstring)."""
+
+    def __init__(self, case: Case, n0_lap: float, lam: float, re_lap: float, max_iterations: int = 2000):
+        self.liquefied = liquefied_materials(case)
+        self.cv = np.array([m.rheology.consolidation_coefficient or 0.0 for m in case.materials])  # m^2/s
+        self.dim = case.dimension
+        self.n0_lap, self.lam, self.re_lap = n0_lap, lam, re_lap  # -, m^2, m
+        self.r_drain = DRAIN_DISTANCE * case.spacing  # m
+        self.solver = make_solver("cg", TOLERANCE, max_iterations)
+        self.iterations = 0  # of the last solve
+        self.residual = 0.0
+        self.n_drained = 0
+
+    def matrix(self, pos, material, kind, surface, start, index, dt):
+        """(A, rows, row_of): the CSR matrix over the undrained liquefied particles `rows`, and the row of
+        every particle (-1: drained or not liquefied)."""
+        state = _drained(pos, material, kind, self.liquefied, surface, start, index, self.r_drain)
+        self.n_drained = int(np.count_nonzero(state == 1))
+        rows = np.flatnonzero(state == 0)
+        row_of = np.full(pos.shape[0], -1, dtype=np.int64)
+        row_of[rows] = np.arange(rows.size)
+        m = rows.size
+        indptr = np.zeros(m + 1, dtype=np.int64)
+        _count_rows(pos, material, rows, row_of, start, index, self.re_lap, indptr)
+        np.cumsum(indptr, out=indptr)
+        nnz = int(indptr[-1])
+        cols, vals = np.empty(nnz, dtype=np.int32), np.empty(nnz)
+        coef = dt * self.cv * 2.0 * self.dim / (self.n0_lap * self.lam)
+        _fill_rows(pos, material, kind, rows, row_of, start, index, self.re_lap, coef, indptr, cols, vals)
+        return sp.csr_matrix((vals, cols, indptr), shape=(m, m)), rows, row_of
+
+    def step(self, pos, material, kind, u, surface, start, index, dt) -> np.ndarray:
+        """u_e (Pa) after one step of dt (s) at positions `pos` with the free-surface flags `surface` and the
+        neighbour list (start, index) at the Laplacian radius or beyond; drained particles get 0."""
+        A, rows, _ = self.matrix(pos, material, kind, surface, start, index, dt)
+        out = np.zeros_like(u)
+        if rows.size:
+            b = u[rows]
+            x, self.iterations, self.residual = self.solver.solve(A, b, b.copy())
+            out[rows] = x
+        return out

@@ -1,0 +1,263 @@
+"""Excess pore-pressure consolidation of a liquefied material (mps_cli/consolidation.py).
+
+Validation: Terzaghi's one-dimensional consolidation (K. Terzaghi, 1943, *Theoretical Soil Mechanics*,
+Wiley, ch. XIII): a layer of thickness H_dr, drained at the top, impervious at the bottom, with a uniform
+initial excess pore pressure u0, has the average degree of consolidation
+
+    U(T_v) = 1 - sum_m 2/M^2 exp(-M^2 T_v),   M = pi (2m + 1) / 2,   T_v = c_v t / H_dr^2.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+
+import h5py
+import meshio
+import numpy as np
+import pytest
+
+from mps_cli import consolidation as cons
+from mps_cli.case import CaseError, load_case, parse_case
+from mps_cli.neighbors import neighbor_list
+from mps_cli.particles import build_particles
+from mps_cli.run import resume_run, run_case
+from mps_cli.simulation import Simulation
+from mps_cli.stepper import Constants, Stepper
+
+from .helpers import CASES, ROOT
+
+H, W, TEND = 0.1, 0.1, 0.2  # sand layer thickness and tank width (m); T_v = 1 at TEND (s)
+RHO_SAT = 1900.0
+
+
+def terzaghi_u(tv, terms=200):
+    """Average degree of consolidation U(T_v), single drainage, uniform u0 (Terzaghi 1943)."""
+    m = np.arange(terms)
+    big_m = np.pi * (2 * m + 1) / 2
+    return 1.0 - np.sum(2.0 / big_m**2 * np.exp(-np.outer(np.atleast_1d(tv), big_m**2)), axis=1)
+
+
+def layer_case(l0, cv, end_time=TEND, profile="uniform", water=0.0, ratio=1.0, output_interval=None, vtu=False):
+    """A sand layer H thick (liquefied) in a closed-bottom tank W wide, optionally under `water` m of water."""
+    mats = {"sand": {"density": RHO_SAT, "kinematic_viscosity": 1e-2,
+                     "rheology": {"model": "liquefied", "consolidation_coefficient": cv, "initial_pore_pressure": profile,
+                                  "initial_pore_pressure_ratio": ratio}}}
+    blocks = [{"material": "sand", "min": [0.0, 0.0], "max": [W, H]}]
+    if water > 0:
+        mats["water"] = {"density": 1000.0, "kinematic_viscosity": 1e-6}
+        blocks.append({"material": "water", "min": [0.0, H], "max": [W, H + water]})
+    raw = {
+        "case": {"name": "consolidation", "description": "liquefied sand layer"}, "particles": {"spacing": l0}, "physics": {"gravity": [0.0, -9.81]},
+        "materials": mats, "fluid": blocks, "tank": {"min": [0.0, 0.0], "max": [W, H + water + 0.05]},
+        "time": {"end_time": end_time, "step": 1e-3, "adaptive": True, "output_interval": output_interval or end_time / 20},
+        "solver": {"linear_solver": "cg"}, "output": {"vtu": vtu},
+    }
+    return parse_case(raw, "consolidation")
+
+
+def run_terzaghi(l0):
+    """Run the layer to T_v = 1; returns [(T_v, U, U_terzaghi)] at every snapshot and the largest sand displacement (m).
+
+    The drained boundary lies at the centres of the drained (top-row) particles, y = H - l0/2, and the
+    impervious one at the floor, so H_dr = H - l0/2 and each particle stands for l0^2 of the layer:
+    U = 1 - sum_i u_i l0^2 / (u0 W H_dr).
+    """
+    h_dr = H - l0 / 2
+    cv = h_dr**2 / TEND
+    case = layer_case(l0, cv)
+    p = build_particles(case)
+    sand = p.material == 0
+    u0 = float(p.pore_pressure[sand].max())
+    assert np.all(p.pore_pressure[sand] == u0)  # "uniform": one value, sigma'_v0 of the deepest particle (y = l0/2)
+    assert u0 == pytest.approx((RHO_SAT - 1000.0) * 9.81 * (H - l0 / 2), rel=1e-12)
+    x0 = p.position.copy()
+    rows, moved = [], [0.0]
+
+    def cb(parts, t, step):
+        tv = cv * t / h_dr**2
+        u = 1.0 - parts.pore_pressure[sand].sum() * l0**2 / (u0 * W * h_dr)
+        rows.append((tv, u, float(terzaghi_u(tv)[0])))
+        moved[0] = max(moved[0], float(np.sqrt(((parts.position[sand] - x0[sand]) ** 2).sum(axis=1)).max()))
+
+    sim = Simulation(case, p, on_output=cb)
+    sim.run()
+    assert sim.stepper.consolidation.n_drained == round(W / l0)  # the top row, and only it, is drained
+    return rows, moved[0]
+
+
+@pytest.fixture(scope="module")
+def terzaghi_runs():
+    return {l0: run_terzaghi(l0) for l0 in (0.01, 0.005)}
+
+
+def test_terzaghi_average_degree_of_consolidation(terzaghi_runs):
+    """l0 = 0.005 m (20 x 20 sand particles, about 1 s): |U - U_Terzaghi| <= 0.05 (absolute) for T_v in [0.05, 1].
+
+    Measured: 0.029 at most (T_v = 0.25-0.35), the MPS result lagging behind Terzaghi's (the one-sided
+    sums next to the drained row and the walls). At l0 = 0.01 m the largest error is 0.057: the error
+    halves with l0 (first order), so the coarser layer misses 5% and the test uses the finer one.
+    """
+    rows, moved = terzaghi_runs[0.005]
+    window = [r for r in rows if 0.05 - 1e-9 <= r[0] <= 1.0 + 1e-9]
+    assert len(window) == 20
+    err = max(abs(u - ut) for _, u, ut in window)
+    for tv, u, ut in window[::4] + [window[-1]]:
+        print(f"T_v = {tv:.2f}: U = {u:.4f}, Terzaghi {ut:.4f}, diff {u - ut:+.4f}")
+    print(f"Terzaghi, l0 = 0.005 m: max |U - U_T| = {err:.4f} over T_v in [0.05, 1]; sand moved <= {moved / 0.005:.3f} l0")
+    assert err <= 0.05
+    assert moved < 0.25 * 0.005  # the layer stays put: the test is one of consolidation, not of flow
+
+
+def test_terzaghi_error_falls_with_spacing(terzaghi_runs):
+    errs = {l0: max(abs(u - ut) for tv, u, ut in rows if 0.05 - 1e-9 <= tv <= 1.0 + 1e-9)
+            for l0, (rows, _) in terzaghi_runs.items()}
+    print(f"Terzaghi: max |U - U_T| = {errs[0.01]:.4f} (l0 = 0.01 m), {errs[0.005]:.4f} (l0 = 0.005 m)")
+    assert errs[0.005] < 0.7 * errs[0.01]
+
+
+# ------------------------------------------------------------------ the discrete operator
+def test_backward_euler_keeps_a_uniform_field_without_drainage():
+    """No drained particle: walls and other materials are impervious, so a uniform u_e stays uniform (and the
+    matrix is symmetric with unit row sums)."""
+    case = layer_case(0.01, 1.0)
+    p = build_particles(case)
+    c = Constants.from_case(case)
+    start, index = neighbor_list(p.position, c.re_lap)
+    cn = cons.Consolidation(case, c.n0_lap, c.lam, c.re_lap)
+    u = np.where(p.material == 0, 1234.5, 0.0)
+    no_surface = np.zeros(p.n, dtype=bool)
+    A, rows, _ = cn.matrix(p.position, p.material, p.kind, no_surface, start, index, 0.01)
+    assert rows.size == np.count_nonzero(p.material == 0) and abs(A - A.T).max() < 1e-12
+    assert np.allclose(A @ np.ones(rows.size), 1.0, atol=1e-12)
+    out = cn.step(p.position, p.material, p.kind, u, no_surface, start, index, 0.01)
+    assert np.allclose(out[p.material == 0], 1234.5, rtol=1e-9)
+
+
+def test_geostatic_initial_state_and_drainage_at_the_sand_water_interface():
+    """Geostatic u_e0 = ratio (rho_sat - rho_w) g z below the sand surface; water carries none; under water
+    the top sand row is drained by the interface (not by the free surface)."""
+    l0 = 0.01
+    case = layer_case(l0, 1e-3, profile="geostatic", water=0.05, ratio=0.8)
+    p = build_particles(case)
+    sand, water = p.material == 0, p.material == 1
+    depth = H - p.position[sand, 1]
+    assert np.allclose(p.effective_stress0[sand], (RHO_SAT - 1000.0) * 9.81 * depth, rtol=1e-12)
+    assert np.allclose(p.pore_pressure[sand], 0.8 * p.effective_stress0[sand], rtol=1e-12)
+    assert np.all(p.pore_pressure[~sand] == 0.0) and np.all(p.effective_stress0[water] == 0.0)
+    assert np.allclose(cons.pore_pressure_ratio(p.pore_pressure, p.effective_stress0)[sand], 0.8)
+    c = Constants.from_case(case)
+    start, index = neighbor_list(p.position, c.re_lap)
+    cn = cons.Consolidation(case, c.n0_lap, c.lam, c.re_lap)
+    _, rows, row_of = cn.matrix(p.position, p.material, p.kind, np.zeros(p.n, dtype=bool), start, index, 1e-3)
+    drained = sand & (row_of < 0)
+    assert np.allclose(p.position[drained, 1], H - l0 / 2)  # exactly the top sand row, drained by the water
+    assert drained.sum() == round(W / l0)
+
+
+@pytest.mark.parametrize("rheology, message", [
+    ({"model": "liquefied"}, "rheology.consolidation_coefficient: missing required key"),
+    ({"model": "liquefied", "consolidation_coefficient": 0.0}, "rheology.consolidation_coefficient: must be > 0"),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "initial_pore_pressure_ratio": 1.2},
+     "rheology.initial_pore_pressure_ratio: must lie in [0.0, 1.0]"),
+    ({"model": "newtonian", "consolidation_coefficient": 1e-3}, "only used with model = \"liquefied\""),
+    ({"model": "bingham"}, "rheology.model: got 'bingham'; allowed: newtonian, liquefied"),
+    ({"model": "liquefied", "consolidation_coeficient": 1e-3}, "did you mean 'consolidation_coefficient'"),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "initial_pore_pressure": "linear"},
+     "allowed: geostatic, uniform"),
+])
+def test_rheology_keys_are_validated(rheology, message):
+    with pytest.raises(CaseError) as exc:
+        load_case(CASES / "hamada1998.toml", [f"materials.sand.rheology={_inline(rheology)}"])
+    assert "materials.sand.rheology" in str(exc.value) and message in str(exc.value), str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def _inline(d):
+    return "{" + ", ".join(f"{k} = {v!r}".replace("'", '"') for k, v in d.items()) + "}"
+
+
+def test_liquefied_water_is_refused():
+    with pytest.raises(CaseError, match=r"materials\.water\.density: 1000 kg/m\^3: model = \"liquefied\" needs"):
+        load_case(CASES / "hamada1998.toml", ['materials.water.rheology={model = "liquefied", consolidation_coefficient = 1e-3}'])
+
+
+# ------------------------------------------------------------------ output, resume
+def test_pore_pressure_is_written_and_a_resumed_run_is_exact(tmp_path):
+    """HDF5 and VTU carry pore_pressure and pore_pressure_ratio; `mps export` writes them too; a run to T/2
+    resumed to T equals a run to T bit for bit (u_e is part of the checkpoint)."""
+    from mps_cli.export import export_vtu
+
+    full = layer_case(0.01, 0.02, end_time=0.04, profile="geostatic", output_interval=0.002, vtu=True)
+    half = layer_case(0.01, 0.02, end_time=0.02, profile="geostatic", output_interval=0.002, vtu=True)
+    run_case(full, tmp_path / "full", quiet=True)
+    run_case(half, tmp_path / "half", quiet=True)
+    m = resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)
+    assert m["completed"] and "consolidation" in m["seconds_per_phase"]
+    with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
+        assert len(a["snapshots"]) == len(b["snapshots"]) == 21
+        for name in a["snapshots"]:
+            for k in ("position", "pore_pressure", "pore_pressure_ratio"):
+                assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
+        last = a["snapshots"]["000020"]
+        u, ratio, kind = last["pore_pressure"][()], last["pore_pressure_ratio"][()], a["particles/kind"][()]
+    assert u.max() > 0 and np.all(u[kind != 0] == 0.0) and 0.0 < ratio.max() <= 1.0 + 1e-12
+    mesh = meshio.read(tmp_path / "full" / "vtu" / "consolidation_000020.vtu")
+    assert np.array_equal(mesh.point_data["pore_pressure"], u)
+    assert np.array_equal(mesh.point_data["pore_pressure_ratio"], ratio)
+    export_vtu(tmp_path / "full", tmp_path / "exported")
+    again = meshio.read(tmp_path / "exported" / "consolidation_000020.vtu")
+    assert set(again.point_data) == set(mesh.point_data)
+    assert np.array_equal(again.point_data["pore_pressure"], u)
+
+
+# ------------------------------------------------------------------ newtonian: nothing changes
+def test_newtonian_cases_never_enter_the_consolidation_phase(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("consolidation entered for a newtonian case")
+
+    monkeypatch.setattr(cons.Consolidation, "step", boom)
+    monkeypatch.setattr(cons.Consolidation, "__init__", boom)
+    explicit = load_case(CASES / "dambreak.toml", ['materials.water.rheology={model = "newtonian"}'])
+    assert explicit == load_case(CASES / "dambreak.toml")  # an explicit newtonian table is the default
+    p = build_particles(explicit)
+    st = Stepper(explicit, p)
+    for _ in range(3):
+        st.step(p, 5e-4)
+    assert st.consolidation is None and p.pore_pressure is None and "consolidation" not in st.timers
+
+
+REFERENCE = ROOT / "tests" / "data" / "dambreak_20_steps.npz"
+_SCRIPT = """
+import sys, platform
+import numpy as np, numba, llvmlite.binding as llvm
+from mps_cli.case import load_case
+from mps_cli.particles import build_particles
+from mps_cli.stepper import Stepper
+case = load_case(sys.argv[1])
+p = build_particles(case)
+st = Stepper(case, p)
+for _ in range(20):
+    st.step(p, 5e-4)
+ref = np.load(sys.argv[2])
+fp = f"{platform.machine()} {llvm.get_host_cpu_name()} numba {numba.__version__} numpy {np.__version__}"
+d = max(float(np.abs(p.position - ref["position"]).max()), float(np.abs(p.velocity - ref["velocity"]).max()),
+        float(np.abs(p.pressure - ref["pressure"]).max()) / 1e4)
+print(d, int(fp == str(ref["fingerprint"])), st.consolidation is None)
+"""
+
+
+def test_dambreak_is_bit_identical_to_the_run_before_consolidation_existed():
+    """cases/dambreak.toml, 20 steps of 5e-4 s, one numba thread, against tests/data/dambreak_20_steps.npz (made
+    with the code before this module, commit in the file). Exact on the machine type that made it (same CPU
+    model, numba and numpy); elsewhere the compiled kernels may round differently, so there within 1e-9."""
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _SCRIPT, str(CASES / "dambreak.toml"), str(REFERENCE)], env=env,
+                         capture_output=True, text=True, check=True, cwd=ROOT).stdout.split()
+    diff, same_machine, no_phase = float(out[0]), out[1] == "1", out[2] == "True"
+    print(f"dam break, 20 steps: max difference from the stored run {diff:.3g} (same machine type: {same_machine}, "
+          f"{platform.machine()})")
+    assert no_phase
+    assert diff == 0.0 if same_machine else diff < 1e-9
