@@ -541,7 +541,8 @@ def case_to_dict(case: Case) -> dict:
         return [float(x) for x in v]
 
     d: dict[str, Any] = {
-        "case": {"name": case.name, "dimension": case.dimension, "description": case.description},
+        "case": {"name": case.name, "dimension": case.dimension,
+                 **({"description": case.description} if case.description else {})},  # "" would not read back
         "particles": {"spacing": case.spacing},
         "physics": {"gravity": vec(case.gravity)},
         "materials": {m.name: _material_dict(m) for m in case.materials},

@@ -107,3 +107,18 @@ def test_blocks_may_touch_but_not_overlap():
     r["fluid"][1]["min"] = [0.0, 0.1]
     msg = error_of(r)
     assert "fluid[1]" in msg and "overlaps fluid[0]" in msg
+
+
+def test_resolved_case_of_a_case_without_description_reads_back():
+    """The resolved case.toml (what --resume reads) must parse again even when the case had no description."""
+    import tomllib
+
+    import tomli_w
+
+    from mps_cli.case import case_to_dict, parse_case
+
+    r = raw()
+    r["case"].pop("description", None)
+    case = parse_case(r, "x.toml")
+    again = parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "case.toml")
+    assert again == case
