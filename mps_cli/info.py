@@ -112,6 +112,10 @@ def case_info(case: Case) -> str:
     for i, m in enumerate(case.materials):
         k = int(np.count_nonzero((p.material == i) & (p.kind == FLUID)))
         lines.append(f"  fluid {m.name:<12} {k:8d}  (rho = {m.density:g} kg/m^3, nu = {m.kinematic_viscosity:g} m^2/s)")
+        r = m.rheology
+        if r.liquefied:
+            lines.append(f"    liquefied: c_v = {r.consolidation_coefficient:g} m^2/s, initial pore pressure "
+                         f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g} (consolidation only; viscosity not coupled)")
     lines.append(f"  wall (pressure) {int(np.count_nonzero(p.kind == WALL)):8d}  ({case.tank.pressure_rows} row(s))")
     lines.append(f"  wall (dummy)    {int(np.count_nonzero(p.kind == DUMMY)):8d}  ({case.tank.wall_rows - case.tank.pressure_rows} row(s))")
     s = case.solver

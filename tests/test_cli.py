@@ -74,3 +74,10 @@ def test_info_prints_counts_and_constants():
     res = CliRunner().invoke(main, ["info", str(CASES / "dambreak.toml")])
     assert res.exit_code == 0, res.output
     assert "800" in res.output and "lambda" in res.output and "memory estimate" in res.output
+
+
+def test_info_lists_a_liquefied_material():
+    res = CliRunner().invoke(main, ["info", str(CASES / "hamada1998.toml"), "--set", "materials.sand.rheology.model='liquefied'",
+                                    "--set", "materials.sand.rheology.consolidation_coefficient=1e-3"])
+    assert res.exit_code == 0, res.output
+    assert "liquefied: c_v = 0.001 m^2/s" in res.output
