@@ -61,20 +61,14 @@ def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = N
     )
 
 
-def count_particles(l0: float) -> int:
-    """Particles (fluid + 3 wall rows) of the dam break at spacing l0, without building them."""
-    nf = round(0.25 / l0) * round(0.5 / l0)
-    nx, ny = round(1.0 / l0), round(0.6 / l0)
-    walls = (nx + 6) * 3 + 2 * 3 * ny
-    return nf + walls
-
-
 def spacing_for(n_target: int) -> float:
-    """l0 (m) whose dam break has about n_target particles (bisection on the count)."""
+    """l0 (m) whose dam break has about n_target particles (bisection on the count from the geometry)."""
+    from mps_cli.info import estimate_particle_count
+
     lo, hi = 1e-5, 0.05
     for _ in range(60):
         mid = (lo * hi) ** 0.5
-        if count_particles(mid) > n_target:
+        if estimate_particle_count(dambreak_case(mid, "amg", 1e-4)) > n_target:
             lo = mid
         else:
             hi = mid
