@@ -24,10 +24,6 @@ import scipy.sparse.linalg as spla
 from numba import njit, prange
 
 
-class SolverDidNotConverge(RuntimeError):
-    pass
-
-
 @njit(cache=True, parallel=True)
 def _spmv(indptr, cols, vals, x, out):
     n = indptr.shape[0] - 1
@@ -196,6 +192,14 @@ def _level(ptr, po, idx, val, no, n, l):
 
 
 @njit(cache=True)
+def _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n):
+    """The matrix of level l: the current fine matrix at l = 0, else the setup's coarse level."""
+    if l == 0:
+        return f_ptr, f_idx, f_val
+    return _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
+
+
+@njit(cache=True)
 def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             a_ptr, a_po, a_idx, a_val, a_no,
             p_ptr, p_po, p_idx, p_val, p_no,
@@ -215,10 +219,7 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
         y = yv[vo[l]: vo[l] + n[l]]
         r = rv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
-        if l == 0:
-            ap, ai, av = f_ptr, f_idx, f_val
-        else:
-            ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
+        ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         _jacobi_from_zero(d, omega[l], b, x)
         for _ in range(sweeps - 1):
             _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
@@ -239,10 +240,7 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
         x = xv[vo[l]: vo[l] + n[l]]
         y = yv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
-        if l == 0:
-            ap, ai, av = f_ptr, f_idx, f_val
-        else:
-            ap, ai, av = _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
+        ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
         _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
         x[:] = y

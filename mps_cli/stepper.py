@@ -141,7 +141,6 @@ class Stepper:
         self.pairwise = s.density_average == "pairwise"
         self.mixed = s.pressure_source == "mixed"
         self.n_rows = particles.n_rows
-        self.fluid = particles.kind == op.FLUID
         self.timers: dict[str, float] = defaultdict(float)
         self._list = None  # (start, index) at re_lap + skin, (start, index) at re_n + skin
         self._list_pos = None  # positions at the last build
