@@ -24,6 +24,8 @@ import numpy as np
 from numba import njit, prange
 
 FLUID, WALL, DUMMY = 0, 1, 2
+# gradient correction only where M_i is well conditioned: smallest eigenvalue at least this (1 on a full lattice)
+CORRECTION_MIN_EIGEN = 0.5
 
 
 @njit(cache=True, inline="always")

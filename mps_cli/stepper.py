@@ -247,7 +247,7 @@ class Stepper:
         t = self._tick("solve", t)
 
         # 9. correction (paper eq. 1)
-        minv = (op.gradient_correction(x_star, p.kind, surface, near_s, near_i, c.re_n, c.n0, 0.5)
+        minv = (op.gradient_correction(x_star, p.kind, surface, near_s, near_i, c.re_n, c.n0, op.CORRECTION_MIN_EIGEN)
                 if s.gradient_correction else np.empty((0, c.dim, c.dim)))
         acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise, minv)
         p.velocity, p.position, speed2 = correct(x_star, u_star, acc_p, p.kind, dt)
