@@ -31,13 +31,19 @@ class Rheology:
     ``newtonian`` (default): the constant ``kinematic_viscosity``. ``liquefied``:
     the same viscosity (not yet coupled to the pore pressure) plus an excess
     pore pressure per particle that dissipates by consolidation (Terzaghi 1943,
-    ``mps_cli/consolidation.py``).
+    ``mps_cli/consolidation.py``). ``bingham``: a yield stress and a plastic
+    viscosity, regularised after Papanastasiou (1987) (``mps_cli/rheology.py``);
+    the keys of one model are refused for the others (``MODEL_KEYS``).
     """
 
-    model: str = "newtonian"  # "newtonian" | "liquefied"
+    model: str = "newtonian"  # "newtonian" | "liquefied" | "bingham"
     consolidation_coefficient: float | None = None  # c_v, m^2/s (liquefied)
     initial_pore_pressure_ratio: float = 1.0  # u_e0 / sigma'_v0, 0..1 (liquefied)
     initial_pore_pressure: str = "geostatic"  # profile of u_e0: "geostatic" | "uniform" (liquefied)
+    yield_stress: float | None = None  # tau_y, Pa (bingham)
+    plastic_viscosity: float | None = None  # nu_p, kinematic, m^2/s (bingham; default the material's kinematic_viscosity)
+    regularization: float | None = None  # Papanastasiou exponent m, s (bingham)
+    max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham)
 
     @property
     def liquefied(self) -> bool:
@@ -105,6 +111,7 @@ class SolverConfig:
     restitution: float
     viscosity_average: str  # "particle" | "arithmetic" | "harmonic"
     density_average: str  # "pairwise" | "particle"
+    viscosity_scheme: str = "explicit"  # "explicit" (paper eq. 2) | "implicit" (backward Euler, viscous.py)
 
 
 @dataclass(frozen=True)
@@ -176,6 +183,7 @@ LINEAR_SOLVERS = ("cg", "amg", "bicgstab", "direct")
 PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
+VISCOSITY_SCHEMES = ("explicit", "implicit")
 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
@@ -221,6 +229,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "restitution": Key("float", 0.2, in_range(0.0, 1.0)),
         "viscosity_average": Key("choice", "particle", choices=VISCOSITY_AVERAGES),
         "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES),
+        # default: "implicit" when a material is bingham, else "explicit" (resolved in parse_case)
+        "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES),
     },
     "output": {
         "vtu": Key("bool", True),
@@ -232,16 +242,25 @@ MATERIAL_KEYS = {
     "kinematic_viscosity": Key("float", REQUIRED, non_negative, doc="m^2/s"),
     "rheology": Key("table", None, doc="[materials.<name>.rheology], RHEOLOGY_KEYS"),
 }
-# [materials.<name>.rheology]; every key but `model` belongs to model = "liquefied" (consolidation.py)
-RHEOLOGY_MODELS = ("newtonian", "liquefied")
+# [materials.<name>.rheology]; every key but `model` belongs to one model (MODEL_KEYS): "liquefied"
+# (consolidation.py) or "bingham" (rheology.py), and is refused for the others
+RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
+DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
+DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic viscosity (1e9 x water's)
 RHEOLOGY_KEYS = {
     "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS),
     "consolidation_coefficient": Key("float", None, positive, doc="c_v, m^2/s"),
     "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0), doc="u_e0 / sigma'_v0"),
     "initial_pore_pressure": Key("choice", "geostatic", choices=PORE_PRESSURE_PROFILES),
+    "yield_stress": Key("float", None, non_negative, doc="tau_y, Pa"),
+    "plastic_viscosity": Key("float", None, non_negative, doc="nu_p, kinematic, m^2/s"),
+    "regularization": Key("float", DEFAULT_REGULARIZATION, positive, doc="Papanastasiou m, s"),
+    "max_viscosity": Key("float", DEFAULT_MAX_VISCOSITY, positive, doc="cap on nu_eff, m^2/s"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
+BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
+MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
 FREE_TABLES = ("reference", "postprocess")
@@ -341,7 +360,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     materials = []
     for mname, mraw in mats_raw.items():
         m = _table(ctx, f"materials.{mname}", mraw, MATERIAL_KEYS, dim)
-        rheology = _rheology(ctx, f"materials.{mname}", m["rheology"], m["density"], dim)
+        rheology = _rheology(ctx, f"materials.{mname}", m["rheology"], m["density"], m["kinematic_viscosity"], dim)
         materials.append(Material(mname, m["density"], m["kinematic_viscosity"], rheology))
     names = [m.name for m in materials]
 
@@ -369,6 +388,12 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     sv = dict(t["solver"])
     if sv["relaxation"] is None:
         sv["relaxation"] = DEFAULT_RELAXATION[sv["pressure_source"]]
+    bingham = [m.name for m in materials if m.rheology.model == "bingham"]
+    if sv["viscosity_scheme"] is None:
+        sv["viscosity_scheme"] = "implicit" if bingham else "explicit"
+    elif bingham and sv["viscosity_scheme"] == "explicit":
+        ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the bingham "
+                 f"material {bingham[0]!r} (far beyond the explicit limit); allowed with bingham: \"implicit\"")
     if sv["re_laplacian"] < sv["re_number_density"]:
         ctx.fail("solver.re_laplacian", "must be >= solver.re_number_density")
     # the dummy rows must complete the number density of the pressure rows
@@ -406,23 +431,36 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     )
 
 
-def _rheology(ctx: _Ctx, path: str, raw, density: float, dim: int) -> Rheology:
-    """The ``[<path>.rheology]`` table; liquefied-only keys are refused for model = "newtonian"."""
+def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: float, dim: int) -> Rheology:
+    """The ``[<path>.rheology]`` table; a key of one model (MODEL_KEYS) is refused for every other model."""
     if raw is None:
         return Rheology()
     r = _table(ctx, f"{path}.rheology", raw, RHEOLOGY_KEYS, dim)
-    if r["model"] != "liquefied":
-        for k in LIQUEFIED_ONLY:
+    model = r["model"]
+    for other, keys in MODEL_KEYS.items():
+        if other == model:
+            continue
+        for k in keys:
             if k in raw:
-                ctx.fail(f"{path}.rheology.{k}", f"only used with model = \"liquefied\" (model is {r['model']!r})")
-        return Rheology(model=r["model"])
+                ctx.fail(f"{path}.rheology.{k}", f"only used with model = \"{other}\" (model is {model!r})")
+    if model == "newtonian":
+        return Rheology(model=model)
+    if model == "bingham":
+        if r["yield_stress"] is None:
+            ctx.fail(f"{path}.rheology.yield_stress", "missing required key (model = \"bingham\" needs tau_y >= 0, Pa)")
+        nu_p = kinematic_viscosity if r["plastic_viscosity"] is None else r["plastic_viscosity"]
+        if r["max_viscosity"] < nu_p:
+            ctx.fail(f"{path}.rheology.max_viscosity", f"must be >= the plastic viscosity {nu_p:g} m^2/s, "
+                     f"got {r['max_viscosity']!r}")
+        return Rheology(model=model, yield_stress=r["yield_stress"], plastic_viscosity=nu_p,
+                        regularization=r["regularization"], max_viscosity=r["max_viscosity"])
     if r["consolidation_coefficient"] is None:
         ctx.fail(f"{path}.rheology.consolidation_coefficient",
                  "missing required key (model = \"liquefied\" needs c_v > 0, m^2/s)")
     if density <= PORE_WATER_DENSITY:
         ctx.fail(f"{path}.density", f"{density:g} kg/m^3: model = \"liquefied\" needs the saturated density above the "
                  f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
-    return Rheology(**r)
+    return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})
 
 
 def _fmt_vec(v) -> str:
@@ -530,7 +568,8 @@ def _material_dict(m: Material) -> dict:
     """A material as written to case.toml; the rheology table only when it is not the default (newtonian)."""
     d: dict[str, Any] = {"density": m.density, "kinematic_viscosity": m.kinematic_viscosity}
     if m.rheology != Rheology():
-        d["rheology"] = {k: v for k, v in m.rheology.__dict__.items() if v is not None}
+        r = m.rheology
+        d["rheology"] = {"model": r.model, **{k: getattr(r, k) for k in MODEL_KEYS[r.model] if getattr(r, k) is not None}}
     return d
 
 

@@ -23,8 +23,9 @@ def stability_report(case: Case) -> dict:
     c = Constants.from_case(case)
     u = reference_speed(case)
     nu_max = max(m.kinematic_viscosity for m in case.materials)
+    implicit = case.solver.viscosity_scheme == "implicit"
     dt_c = c.courant_dt_limit(u, case.time.courant)
-    dt_v = c.viscous_dt_limit(nu_max, case.time.diffusion_number)
+    dt_v = math.inf if implicit else c.viscous_dt_limit(nu_max, case.time.diffusion_number)
     viol = []
     if not case.time.adaptive:
         if case.time.step > dt_c * (1 + 1e-9):
@@ -34,7 +35,7 @@ def stability_report(case: Case) -> dict:
     mode = "adaptive, max" if case.time.adaptive else "fixed"
     summary = (
         f"time step {mode} {case.time.step:.3g} s; limits: Courant {dt_c:.3g} s (u_ref = {u:.3g} m/s), "
-        f"viscous {dt_v:.3g} s (nu_max = {nu_max:.3g} m^2/s)"
+        + ("viscous none (implicit viscous solve)" if implicit else f"viscous {dt_v:.3g} s (nu_max = {nu_max:.3g} m^2/s)")
     )
     return {"courant": dt_c, "viscous": dt_v, "reference_speed": u, "violations": viol, "summary": summary}
 
@@ -116,6 +117,10 @@ def case_info(case: Case) -> str:
         if r.liquefied:
             lines.append(f"    liquefied: c_v = {r.consolidation_coefficient:g} m^2/s, initial pore pressure "
                          f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g} (consolidation only; viscosity not coupled)")
+        if r.model == "bingham":
+            lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
+                         f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "
+                         f"m^2/s (implicit viscous solve)")
     lines.append(f"  wall (pressure) {int(np.count_nonzero(p.kind == WALL)):8d}  ({case.tank.pressure_rows} row(s))")
     lines.append(f"  wall (dummy)    {int(np.count_nonzero(p.kind == DUMMY)):8d}  ({case.tank.wall_rows - case.tank.pressure_rows} row(s))")
     s = case.solver

@@ -36,6 +36,7 @@ import tomli_w
 
 from . import __version__
 from .case import Case, CaseError, apply_overrides, case_to_dict, load_raw, parse_case
+from . import rheology
 from .consolidation import pore_pressure_ratio
 from .output.hdf5 import HDF5Writer, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
@@ -146,7 +147,8 @@ def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False
         },
     )
     h5 = HDF5Writer(out / "particles.h5", p, case.material_names, case.output.hdf5_compression,
-                    attrs={"case": case.name, "dimension": case.dimension, "spacing": case.spacing})
+                    attrs={"case": case.name, "dimension": case.dimension, "spacing": case.spacing},
+                    effective_viscosity=rheology.active(case))
     vtu = VTUSeries(out / "vtu", case.name) if case.output.vtu else None
     return _execute(case, out, p, manifest, h5, vtu, quiet, log)
 
@@ -172,6 +174,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
             if parts.pore_pressure is not None:  # liquefied materials (consolidation.py)
                 fields["pore_pressure"] = parts.pore_pressure
                 fields["pore_pressure_ratio"] = pore_pressure_ratio(parts.pore_pressure, parts.effective_stress0)
+            if h5.effective_viscosity:  # bingham materials (rheology.py)
+                fields["effective_viscosity"] = parts.viscosity
             vtu.write(idx, t, parts.position, fields)
         manifest.update(steps=step, simulated_time=t, snapshots=h5.count, frozen_particles=int(sim.frozen.sum()))
         timers_out["output"] += time.perf_counter() - t0
@@ -353,6 +357,8 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no pore_pressure for the liquefied material(s); "
                                     "cannot resume")
         p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
+    if "effective_viscosity" in arr:  # bingham: recomputed from u, x before every viscous solve; restored anyway
+        p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
     ref = arr.get("neighbour_reference")
     state = {
         "time": t_last, "step": int(attrs["step"]), "dt": float(attrs.get("dt", case.time.step)),
@@ -363,7 +369,8 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
 
     truncate(h5_path, drop)
     (run_dir / "case.toml").write_text(tomli_w.dumps(case_to_dict(case)))
-    h5 = HDF5Writer(h5_path, p, case.material_names, case.output.hdf5_compression, append=True)
+    h5 = HDF5Writer(h5_path, p, case.material_names, case.output.hdf5_compression, append=True,
+                    effective_viscosity=rheology.active(case))
     vtu = None
     if case.output.vtu:
         from .output.hdf5 import read_snapshots

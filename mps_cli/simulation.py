@@ -161,7 +161,8 @@ class Simulation:
         self.lo, self.hi = domain_bounds(case)
         self.stop_requested: str | None = None  # set (e.g. by a signal handler) to stop after the current step
         nu = [m.kinematic_viscosity for m in case.materials]
-        self.nu_max = max(nu) if nu else 0.0
+        # the explicit viscous limit; none with the implicit (backward Euler, viscous.py) viscous solve
+        self.nu_max = (max(nu) if nu else 0.0) if case.solver.viscosity_scheme == "explicit" else 0.0
         # a particle faster than this is taken as a blow-up (no flow in a tank gets near it)
         self.speed_limit = 50.0 * reference_speed(case)
         # gravity-wave speed sqrt(g H): the free surface is explicit in time, so the Courant
@@ -169,7 +170,8 @@ class Simulation:
         self.wave_speed = wave_speed(case)
 
     def stable_dt(self, speed: float) -> float:
-        """Largest time step (s) allowed now: dt <= courant l0 / (max|u| + sqrt(g H)) and the viscous limit."""
+        """Largest time step (s) allowed now: dt <= courant l0 / (max|u| + sqrt(g H)) and, with the explicit
+        viscous scheme, the viscous limit."""
         tm = self.case.time
         if not tm.adaptive:
             return tm.step

@@ -5,6 +5,9 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 
 1. neighbours   cell-linked list, kept while no particle moved more than skin/2
 2. explicit     u* = u + dt (nu lap u + g)                    (paper eq. 2)
+                or, with solver.viscosity_scheme = "implicit", u* - dt nu lap u* = u + dt g
+                (viscous.py); first the effective viscosity of flow-dependent
+                (bingham) materials from the MPS strain rate      (rheology.py)
 3. predict      x* = x + dt u*
 4. collision    approaching pairs closer than the collision distance
 5. density      n* at the predicted positions
@@ -29,6 +32,8 @@ from numba import njit, prange
 from . import consolidation as cons
 from . import operators as op
 from . import pressure as ppe
+from . import rheology as rheo
+from . import viscous as visc
 from .case import Case
 from .linsolve import make_solver
 from .neighbors import neighbor_lists
@@ -146,6 +151,10 @@ class Stepper:
         self._list_pos = None  # positions at the last build
         self._widths = (0, 0)  # neighbour-buffer widths of the next build (from the last one)
         self.rebuilds = 0
+        # 2. effective viscosity of flow-dependent materials, implicit viscous solve; None (old path) when unused
+        self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
+        self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
+                                               s.max_iterations) if s.viscosity_scheme == "implicit" else None)
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
@@ -200,12 +209,20 @@ class Stepper:
         start, index, near_s, near_i = self._neighbors(p.position)  # radius re_lap, radius re_n
         t = self._tick("neighbours", t)
 
-        # 2-3. explicit viscosity and gravity, prediction (paper eq. 2)
+        # 2-3. viscosity and gravity, prediction (paper eq. 2; implicit: viscous.py)
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
-        acc = op.viscous_acceleration(
-            p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam, self.visc_mode
-        )
-        u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
+        if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
+            p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
+                                                  start, index)
+        if self.viscous is None:
+            acc = op.viscous_acceleration(
+                p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,
+                self.visc_mode
+            )
+            u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
+        else:
+            u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
+                                                  self.gravity, dt)
         t = self._tick("explicit", t)
 
         start, index, near_s, near_i = self._neighbors(x_star)

@@ -163,7 +163,7 @@ def test_geostatic_initial_state_and_drainage_at_the_sand_water_interface():
     ({"model": "liquefied", "consolidation_coefficient": 1e-3, "initial_pore_pressure_ratio": 1.2},
      "rheology.initial_pore_pressure_ratio: must lie in [0.0, 1.0]"),
     ({"model": "newtonian", "consolidation_coefficient": 1e-3}, "only used with model = \"liquefied\""),
-    ({"model": "bingham"}, "rheology.model: got 'bingham'; allowed: newtonian, liquefied"),
+    ({"model": "herschel"}, "rheology.model: got 'herschel'; allowed: newtonian, liquefied, bingham"),
     ({"model": "liquefied", "consolidation_coeficient": 1e-3}, "did you mean 'consolidation_coefficient'"),
     ({"model": "liquefied", "consolidation_coefficient": 1e-3, "initial_pore_pressure": "linear"},
      "allowed: geostatic, uniform"),

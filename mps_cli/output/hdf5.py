@@ -16,6 +16,9 @@ Layout (documented in the README; fields may be added, never renamed)::
         neighbour_reference (N, dim) m positions of the last neighbour-list build (NaN before the first)
         pore_pressure     (N,) Pa      excess pore pressure u_e   } only when a material is liquefied
         pore_pressure_ratio (N,)       u_e / sigma'_v0            } (consolidation.py); 0 elsewhere
+        effective_viscosity (N,) m^2/s kinematic viscosity of the step's viscous solve (the regularised
+                                       Bingham value for bingham materials, the material's elsewhere, 0 for
+                                       walls); only when a material is bingham (rheology.py)
 
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
@@ -41,8 +44,9 @@ class HDF5Writer:
     """Appends snapshots to ``particles.h5``; `append=True` continues an existing file (resume)."""
 
     def __init__(self, path: Path, particles: Particles, material_names: list[str], compression: bool = False,
-                 attrs=None, append: bool = False):
+                 attrs=None, append: bool = False, effective_viscosity: bool = False):
         self.path = Path(path)
+        self.effective_viscosity = effective_viscosity  # write particles.viscosity as effective_viscosity
         self.opts = {"compression": "gzip", "compression_opts": 4} if compression else {}
         if append:
             with h5py.File(self.path, "r") as f:
@@ -83,6 +87,8 @@ class HDF5Writer:
                 g.create_dataset("pore_pressure", data=particles.pore_pressure, **self.opts)
                 g.create_dataset("pore_pressure_ratio", data=pore_pressure_ratio(
                     particles.pore_pressure, particles.effective_stress0), **self.opts)
+            if self.effective_viscosity:  # flow-dependent (bingham) materials (rheology.py)
+                g.create_dataset("effective_viscosity", data=particles.viscosity, **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name

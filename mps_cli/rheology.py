@@ -1,0 +1,218 @@
+"""Viscoplastic rheology: the regularised Bingham model (``rheology.model = "bingham"``).
+
+A Bingham material flows only where its shear stress exceeds the yield stress
+tau_y (Pa); above it, the extra stress grows with the plastic viscosity. The
+discontinuous law is regularised after Papanastasiou (1987, J. Rheol. 31:385),
+which gives one smooth effective kinematic viscosity (m^2/s) per particle:
+
+    nu_eff = nu_p + tau_y / (rho gamma_dot) (1 - exp(-m gamma_dot)),   capped at nu_max
+
+nu_p      plastic (kinematic) viscosity, m^2/s     (``plastic_viscosity``)
+tau_y     yield stress, Pa                         (``yield_stress``)
+rho       the material's density, kg/m^3
+m         regularisation exponent, s               (``regularization``)
+nu_max    cap on nu_eff, m^2/s                     (``max_viscosity``)
+
+As gamma_dot -> 0 the law tends to nu_p + tau_y m / rho (finite: the
+"unyielded" material creeps at a shear rate of order 1/m), so the cap only
+matters when tau_y m / rho would exceed it. Such viscosities are far beyond
+the explicit viscous limit; a Bingham material needs the implicit viscous
+solve (``solver.viscosity_scheme = "implicit"``, ``viscous.py``).
+
+Shear rate gamma_dot (1/s): the second invariant of the strain-rate tensor,
+gamma_dot = sqrt(2 D:D), D = (G + G^T)/2 (simple shear u = (s y, 0) gives
+gamma_dot = s), with the velocity gradient G written with the MPS gradient
+operator (Koshizuka & Oka 1996, Nucl. Sci. Eng. 123:421, eq. 11) at the
+number-density/gradient radius re:
+
+    G_i[a, b] = (d / n0) sum_j (u_j,a - u_i,a) (x_j,b - x_i,b) w_ij / |r_ij|^2
+
+summed over every neighbour, fluid and wall (walls with their own velocity,
+zero for the fixed walls: no slip). On a full, regular lattice the sum
+(d/n0) sum_j w r (x) r / r^2 is the identity, so G is exact for any linear
+velocity field; at the free surface, where the lattice is half empty, it
+underestimates gamma_dot (a higher viscosity there: the surface of a Bingham
+flow is a plug anyway).
+
+Kernels take arrays and scalars only (per-material parameters as arrays
+indexed by the particle's material), and write only their own particle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .case import Case
+from .operators import FLUID, distance2, weight
+
+# corrected velocity gradient where the smallest eigenvalue of M_i is at least this (1 on a full lattice)
+CORRECTION_MIN_EIGEN = 0.3
+BINGHAM = 1  # model code in the per-material array `model` of the kernels (0: viscosity left as it is)
+
+
+def bingham_materials(case: Case) -> np.ndarray:
+    """(n_materials,) bool: which materials use the Bingham model."""
+    return np.array([m.rheology.model == "bingham" for m in case.materials], dtype=np.bool_)
+
+
+def active(case: Case) -> bool:
+    """True when some material's viscosity depends on the flow (its effective viscosity is computed and written)."""
+    return bool(bingham_materials(case).any())
+
+
+# ------------------------------------------------------------------ kernels
+@njit(cache=True, parallel=True)
+def velocity_gradient(pos, vel, kind, start, index, re, n0, min_eigen):
+    """G_i[a, b] = du_a/dx_b (1/s) by the MPS gradient (module docstring), (n, d, d); zero for non-fluid particles.
+
+    With min_eigen > 0, each particle's sum is multiplied by the inverse of
+    M_i = (d/n0) sum_j w_ij r_ij (x) r_ij / |r_ij|^2 where the smallest eigenvalue of M_i is at least
+    min_eigen (``CORRECTION_MIN_EIGEN``; the identity on a full lattice), which makes G exact for a linear
+    velocity field on any particle arrangement (the corrective matrix of Khayyer & Gotoh 2011, Appl. Ocean
+    Res. 33:84, after Randles & Libersky 1996); 2D only (3D keeps the plain sum).
+    """
+    n, dim = pos.shape
+    out = np.zeros((n, dim, dim))
+    c = dim / n0
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        m00 = m01 = m11 = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            r2 = distance2(pos, i, j)
+            if r2 == 0.0:
+                continue
+            r = math.sqrt(r2)
+            if r >= re:
+                continue
+            f = c * weight(r, re) / r2
+            for a in range(dim):
+                du = vel[j, a] - vel[i, a]
+                for b in range(dim):
+                    out[i, a, b] += f * du * (pos[j, b] - pos[i, b])
+            if dim == 2:
+                dx = pos[j, 0] - pos[i, 0]
+                dy = pos[j, 1] - pos[i, 1]
+                m00 += f * dx * dx
+                m01 += f * dx * dy
+                m11 += f * dy * dy
+        if dim == 2 and min_eigen > 0.0:
+            tr, det = m00 + m11, m00 * m11 - m01 * m01
+            lam_min = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
+            if lam_min < min_eigen:
+                continue
+            i00, i01, i11 = m11 / det, -m01 / det, m00 / det  # M^-1 (symmetric)
+            for a in range(dim):
+                g0, g1 = out[i, a, 0], out[i, a, 1]
+                out[i, a, 0] = g0 * i00 + g1 * i01  # G M^-1: (sum du r^T / r^2) M^-1
+                out[i, a, 1] = g0 * i01 + g1 * i11
+    return out
+
+
+@njit(cache=True, parallel=True)
+def shear_rate(pos, vel, kind, start, index, re, n0, min_eigen):
+    """gamma_dot_i = sqrt(2 D_i : D_i) (1/s), D = (G + G^T)/2 with G the MPS velocity gradient; 0 for non-fluid."""
+    n, dim = pos.shape
+    g = velocity_gradient(pos, vel, kind, start, index, re, n0, min_eigen)
+    out = np.zeros(n)
+    for i in prange(n):
+        s = 0.0
+        for a in range(dim):
+            for b in range(dim):
+                dab = 0.5 * (g[i, a, b] + g[i, b, a])
+                s += dab * dab
+        out[i] = math.sqrt(2.0 * s)
+    return out
+
+
+@njit(cache=True, inline="always")
+def papanastasiou(gamma, nu_p, tau_over_rho, m, nu_max):
+    """nu_p + (tau_y/rho) (1 - exp(-m gamma)) / gamma, capped at nu_max (m^2/s); the gamma -> 0 limit is
+    nu_p + (tau_y/rho) m."""
+    x = m * gamma
+    if x < 1e-8:
+        f = m * (1.0 - 0.5 * x)  # (1 - e^-x)/gamma to O(x^2)
+    else:
+        f = -math.expm1(-x) / gamma
+    nu = nu_p + tau_over_rho * f
+    return nu if nu < nu_max else nu_max
+
+
+@njit(cache=True, parallel=True)
+def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max):
+    """Per-particle kinematic viscosity (m^2/s): the regularised Bingham law for fluid particles of a material
+    with model[material] == BINGHAM, `nu` (as it is) for every other particle.
+
+    Per-material arrays: model (int), nu_p (m^2/s), tau_over_rho = tau_y / rho (m^2/s^2), m (s), nu_max (m^2/s).
+    """
+    n = gamma.shape[0]
+    out = nu.copy()
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or model[k] != BINGHAM:
+            continue
+        out[i] = papanastasiou(gamma[i], nu_p[k], tau_over_rho[k], m[k], nu_max[k])
+    return out
+
+
+@njit(cache=True, parallel=True)
+def wall_viscosity(pos, kind, nu, start, index, re):
+    """Kinematic viscosity (m^2/s) given to wall and dummy particles: the w-weighted harmonic mean of the
+    viscosities of their fluid neighbours within re (0 with none, or with a zero-viscosity neighbour).
+
+    In the implicit viscous solve a wall partner j of fluid particle i then acts with the pair viscosity of
+    nu_i and this value (``viscous.py``), i.e. with the viscosity of the fluid next to the wall: an unyielded
+    (plug) particle a few rows above a sheared, yielded layer is not glued to the wall through the layer.
+    Fluid particles keep `nu`.
+    """
+    n = pos.shape[0]
+    out = nu.copy()
+    for i in prange(n):
+        if kind[i] == FLUID:
+            continue
+        sw = 0.0
+        sinv = 0.0
+        zero = False
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != FLUID:
+                continue
+            w = weight(math.sqrt(distance2(pos, i, j)), re)
+            if w <= 0.0:
+                continue
+            if nu[j] <= 0.0:
+                zero = True
+                break
+            sw += w
+            sinv += w / nu[j]
+        out[i] = 0.0 if zero or sw == 0.0 else sw / sinv
+    return out
+
+
+class Rheology:
+    """Per-step effective viscosity of the flow-dependent materials of a case (None of this runs without one)."""
+
+    def __init__(self, case: Case, re: float, n0: float, re_lap: float):
+        mats = case.materials
+        self.re, self.n0 = re, n0  # gradient radius (m) and its full-lattice number density
+        self.re_lap = re_lap  # Laplacian radius (m): the walls' viscosity
+        self.model = np.array([BINGHAM if m.rheology.model == "bingham" else 0 for m in mats], dtype=np.int64)
+        r = [m.rheology for m in mats]
+        self.nu_p = np.array([x.plastic_viscosity or 0.0 for x in r])  # m^2/s
+        self.tau_over_rho = np.array([(x.yield_stress or 0.0) / m.density for x, m in zip(r, mats)])  # m^2/s^2
+        self.m = np.array([x.regularization or 0.0 for x in r])  # s
+        self.nu_max = np.array([x.max_viscosity or np.inf for x in r])  # m^2/s
+        self.gamma = None  # shear rate (1/s) of the last call, for diagnostics
+
+    def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index) -> np.ndarray:
+        """New per-particle kinematic viscosity (m^2/s) from the velocity `vel` at `pos` (neighbour list (start,
+        index) at the gradient radius or beyond, (lap_start, lap_index) at the Laplacian radius or beyond):
+        the Bingham law for bingham particles, `nu` for other fluid particles, and :func:`wall_viscosity` for walls."""
+        self.gamma = shear_rate(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
+        nu = effective_viscosity(self.gamma, material, kind, nu, self.model, self.nu_p, self.tau_over_rho,
+                                 self.m, self.nu_max)
+        return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)

@@ -1,0 +1,190 @@
+"""Implicit (backward Euler) viscous step (``solver.viscosity_scheme = "implicit"``).
+
+The explicit prediction (the reference paper's eq. 2) u* = u + dt (nu lap u + g)
+is stable only for dt <= lambda / (2 d nu) (``stepper.Constants.viscous_dt_limit``);
+the effective viscosities of a yield-stress material (``rheology.py``) are
+orders of magnitude beyond it. Here the viscous term is taken at the new time,
+per velocity component:
+
+    u*_i - dt (2d / (n0 lambda)) sum_j nu_ij (u*_j - u*_i) w_ij = u_i + dt g
+
+with the MPS Laplacian (Koshizuka & Oka 1996, eq. 13) at the Laplacian radius
+and exactly the pair viscosity nu_ij of the explicit kernel
+(``operators.viscous_acceleration`` / ``_pair_viscosity``, by
+``solver.viscosity_average``; a wall partner takes nu_i). So for small dt the
+two schemes agree to O(dt^2) per step. One addition: a wall particle with a
+viscosity of its own (nu_j > 0; only flow-dependent rheologies give walls one,
+``rheology.wall_viscosity``: that of the fluid next to the wall) acts with
+the pair viscosity of nu_i and nu_j like a fluid partner. Backward Euler is unconditionally
+stable: the viscous time-step limit is dropped (the Courant limit stays).
+
+Boundaries: wall and dummy particles are Dirichlet, u* = their own velocity
+(no slip on the fixed walls, u = 0). With ``viscosity_average = "particle"``
+a fluid particle with nu_i = 0 has no viscous coupling of its own; it is
+Dirichlet too, with u*_i = u_i + dt g (as the explicit update gives it).
+
+The matrix: row i scaled by s_i, s_i = 1/nu_i (``particle``) or rho_i
+(``arithmetic``, ``harmonic``), makes s_i nu_ij symmetric in i and j, so the
+scaled matrix
+
+    A_ii = s_i (1 + dt c sum_j nu_ij w_ij),  A_ij = -s_i dt c nu_ij w_ij  (j unknown),  c = 2d/(n0 lambda)
+
+is symmetric and strictly diagonally dominant with a positive diagonal
+(symmetric positive definite): Jacobi-preconditioned CG
+(``linsolve.make_solver("cg")``) to a relative residual of ``TOLERANCE``,
+warm-started from u + dt g, one solve per component with the same matrix; a
+solve that does not converge in ``solver.max_iterations`` is repeated with the
+sparse direct solver. Assembled straight into CSR with numba, like
+``pressure.py`` and ``consolidation.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit, prange
+
+from .linsolve import make_solver
+from .operators import FLUID, _pair_viscosity, distance2, weight
+
+TOLERANCE = 1e-10  # relative residual of each component's solve
+SCALE_INVERSE_VISCOSITY, SCALE_DENSITY = 0, 1
+
+
+@njit(cache=True, parallel=True)
+def _unknowns(kind, nu, mode):
+    """1 for a fluid particle whose velocity is solved for, 0 otherwise (walls; nu_i = 0 in mode 'particle')."""
+    n = kind.shape[0]
+    out = np.zeros(n, dtype=np.int8)
+    for i in prange(n):
+        if kind[i] == FLUID and (mode != 0 or nu[i] > 0.0):
+            out[i] = 1
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _count(pos, rows, row_of, start, index, re, nnz):
+    """nnz[r + 1] = 1 + unknown neighbours within re of the r-th unknown."""
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        c = 1
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if row_of[j] >= 0 and j != i:
+                d2 = distance2(pos, i, j)
+                if d2 > 0.0 and d2 < re * re:
+                    c += 1
+        nnz[r + 1] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, indptr, cols, vals, rhs):
+    """Row r of the scaled matrix (module docstring) and its right-hand side, (m, dim), from the known
+    velocities `known` (u + dt g for fluid particles, the wall velocity for walls)."""
+    dim = pos.shape[1]
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        s = 1.0 / nu[i] if mode == 0 else rho[i]
+        k = indptr[r]
+        cols[k] = r
+        k += 1
+        diag = s
+        for d in range(dim):
+            rhs[r, d] = s * known[i, d]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if j == i:
+                continue
+            d2 = distance2(pos, i, j)
+            if d2 <= 0.0 or d2 >= re * re:
+                continue
+            w = weight(math.sqrt(d2), re)
+            if kind[j] == FLUID or nu[j] > 0.0:  # a wall with a viscosity of its own (rheology.wall_viscosity)
+                nij = _pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
+            else:
+                nij = nu[i]
+            a = s * coef * nij * w
+            diag += a
+            if row_of[j] >= 0:
+                cols[k] = row_of[j]
+                vals[k] = -a
+                k += 1
+            else:  # Dirichlet neighbour: its (new) velocity goes to the right-hand side
+                for d in range(dim):
+                    rhs[r, d] += a * known[j, d]
+        vals[indptr[r]] = diag
+
+
+@njit(cache=True, parallel=True)
+def _known(vel, kind, gravity, dt):
+    """u + dt g for fluid particles, the particle's own velocity for walls (m/s)."""
+    n, dim = vel.shape
+    out = vel.copy()
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        for d in range(dim):
+            out[i, d] = vel[i, d] + dt * gravity[d]
+    return out
+
+
+class ImplicitViscosity:
+    """Backward-Euler viscous prediction u*, x* (module docstring)."""
+
+    def __init__(self, dim: int, n0_lap: float, lam: float, re_lap: float, visc_mode: int, max_iterations: int = 2000):
+        self.coef = 2.0 * dim / (n0_lap * lam)  # 1/m^2
+        self.re = re_lap  # m
+        self.mode = visc_mode  # 0 particle, 1 arithmetic, 2 harmonic (stepper.VISCOSITY_MODES)
+        self.solver = make_solver("cg", TOLERANCE, max_iterations)
+        self.max_iterations = max_iterations
+        self.iterations = 0  # of the last step, all components
+        self.residual = 0.0  # largest relative residual of the last step
+        self.direct_fallbacks = 0
+
+    def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt):
+        """(A, rhs (m, dim), rows, known): the scaled CSR matrix over the unknown particles `rows`, its right-hand
+        sides and the known velocities u + dt g (fluid) / wall velocity (walls)."""
+        known = _known(vel, kind, gravity, dt)
+        rows = np.flatnonzero(_unknowns(kind, nu, self.mode))
+        row_of = np.full(pos.shape[0], -1, dtype=np.int64)
+        row_of[rows] = np.arange(rows.size)
+        m = rows.size
+        indptr = np.zeros(m + 1, dtype=np.int64)
+        _count(pos, rows, row_of, start, index, self.re, indptr)
+        np.cumsum(indptr, out=indptr)
+        nnz = int(indptr[-1])
+        cols, vals = np.empty(nnz, dtype=np.int32), np.empty(nnz)
+        rhs = np.empty((m, pos.shape[1]))
+        _fill(pos, kind, nu, rho, rows, row_of, known, start, index, self.re, dt * self.coef, self.mode,
+              indptr, cols, vals, rhs)
+        return sp.csr_matrix((vals, cols, indptr), shape=(m, m)), rhs, rows, known
+
+    def velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt) -> np.ndarray:
+        """u* (m/s): the backward-Euler viscous and gravity update of every fluid particle; walls keep theirs."""
+        A, rhs, rows, known = self.system(pos, vel, kind, nu, rho, start, index, gravity, dt)
+        u_star = known
+        self.iterations, self.residual = 0, 0.0
+        if rows.size == 0:
+            return u_star
+        for d in range(pos.shape[1]):
+            x0 = np.ascontiguousarray(known[rows, d])
+            b = np.ascontiguousarray(rhs[:, d])
+            x, it, res = self.solver.solve(A, b, x0)
+            if not (res <= TOLERANCE) or it >= self.max_iterations:
+                x = make_solver("direct", TOLERANCE, 1).solve(A, b, x0)[0]
+                self.direct_fallbacks += 1
+                res = float(np.linalg.norm(b - A @ x) / max(np.linalg.norm(b), 1e-300))
+            self.iterations += int(it)
+            self.residual = max(self.residual, float(res))
+            u_star[rows, d] = x
+        return u_star
+
+    def predict(self, pos, vel, kind, nu, rho, start, index, gravity, dt):
+        """(u*, x*): u* from :meth:`velocity`, x* = x + dt u* for fluid particles (walls stay)."""
+        u_star = self.velocity(pos, vel, kind, nu, rho, start, index, gravity, dt)
+        x_star = pos.copy()
+        fluid = kind == FLUID
+        x_star[fluid] += dt * u_star[fluid]
+        return u_star, x_star

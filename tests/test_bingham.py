@@ -1,0 +1,340 @@
+"""Regularised Bingham rheology (mps_cli/rheology.py) and the implicit viscous solve (mps_cli/viscous.py).
+
+Validation: the 2D viscoplastic slump of cases/bingham_slump.toml against the final shallow-layer profile of
+Liu & Mei (1989, J. Fluid Mech. 207:505), h(x) = sqrt(2 tau_y (x_N - x) / (rho g)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import h5py
+import meshio
+import numpy as np
+import pytest
+
+from mps_cli import operators as op
+from mps_cli import rheology as rheo
+from mps_cli.case import CaseError, case_to_dict, load_case, parse_case
+from mps_cli.neighbors import neighbor_list
+from mps_cli.output.hdf5 import read_snapshots
+from mps_cli.particles import build_particles
+from mps_cli.run import resume_run, run_case
+from mps_cli.simulation import Simulation
+from mps_cli.stepper import VISCOSITY_MODES, Constants, predict
+from mps_cli.viscous import ImplicitViscosity
+
+from .helpers import CASES
+
+L0 = 0.01
+
+
+def lattice(nx, ny, l0=L0):
+    x, y = np.meshgrid(np.arange(nx) * l0, np.arange(ny) * l0, indexing="ij")
+    return np.ascontiguousarray(np.stack([x.ravel(), y.ravel()], axis=1))
+
+
+def interior(pos, margin):
+    lo, hi = pos.min(0), pos.max(0)
+    return np.all((pos > lo + margin) & (pos < hi - margin), axis=1)
+
+
+# ------------------------------------------------------------------ strain rate
+@pytest.mark.parametrize("field, exact", [
+    (lambda x, y: (3.0 * y, 0.0 * x), 3.0),  # simple shear u = (s y, 0): gamma_dot = s
+    (lambda x, y: (2.0 * x, -2.0 * y), 4.0),  # pure extension (e x, -e y): sqrt(2 D:D) = 2 e
+    (lambda x, y: (1.0 * y + 0.5, -1.0 * x), 0.0),  # rigid rotation and translation: no strain rate
+])
+def test_shear_rate_of_linear_fields_is_exact_in_the_interior(field, exact):
+    """On a full lattice sum (d/n0) w r (x) r / r^2 = I, so the MPS velocity gradient of a linear field is exact
+    (analytic value; round-off tolerance)."""
+    pos = lattice(21, 21)
+    re = 2.1 * L0
+    n0, _, _ = op.lattice_constants(re, L0, 2)
+    vel = np.stack(field(pos[:, 0], pos[:, 1]), axis=1).astype(np.float64)
+    kind = np.zeros(len(pos), dtype=np.int8)
+    start, index = neighbor_list(pos, re)
+    inner = interior(pos, re)
+    for min_eigen in (0.0, rheo.CORRECTION_MIN_EIGEN):  # plain and corrected gradient agree on a full lattice
+        g = rheo.shear_rate(pos, vel, kind, start, index, re, n0, min_eigen)
+        assert np.allclose(g[inner], exact, rtol=1e-10, atol=1e-10)
+
+
+def test_corrected_shear_rate_is_exact_on_a_disordered_lattice():
+    """With the corrective matrix the gradient of a linear field is exact on any arrangement (Khayyer & Gotoh 2011);
+    the plain MPS sum is not (it is the reason for the correction)."""
+    rng = np.random.default_rng(1)
+    pos = np.ascontiguousarray(lattice(21, 21) + rng.uniform(-0.2, 0.2, (441, 2)) * L0)
+    re = 2.1 * L0
+    n0, _, _ = op.lattice_constants(re, L0, 2)
+    vel = np.stack([3.0 * pos[:, 1], np.zeros(len(pos))], axis=1)
+    kind = np.zeros(len(pos), dtype=np.int8)
+    start, index = neighbor_list(pos, re)
+    inner = interior(pos, re)
+    g = rheo.shear_rate(pos, vel, kind, start, index, re, n0, rheo.CORRECTION_MIN_EIGEN)
+    plain = rheo.shear_rate(pos, vel, kind, start, index, re, n0, 0.0)
+    assert np.allclose(g[inner], 3.0, rtol=1e-9)
+    assert np.abs(plain[inner] - 3.0).max() > 0.05
+
+
+# ------------------------------------------------------------------ effective viscosity
+def test_papanastasiou_limits():
+    """nu_eff = nu_p + tau_y/(rho gamma) (1 - exp(-m gamma)) (Papanastasiou 1987): tau_y = 0 gives nu_p; gamma -> 0
+    gives nu_p + tau_y m / rho; large gamma gives the Bingham law nu_p + tau_y/(rho gamma); the cap holds."""
+    gam = np.array([0.0, 1e-12, 1e-6, 1e-3, 0.1, 1.0, 10.0, 1e3, 1e6])
+    n = gam.size
+    material, kind = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8)
+    model = np.array([rheo.BINGHAM])
+    nu0 = np.full(n, -1.0)
+
+    def nu(tau_over_rho, nu_p=0.01, m=100.0, cap=np.inf):
+        return rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([nu_p]), np.array([tau_over_rho]),
+                                        np.array([m]), np.array([cap]))
+
+    assert np.array_equal(nu(0.0), np.full(n, 0.01))
+    v = nu(0.05)
+    assert v[0] == pytest.approx(0.01 + 0.05 * 100.0, rel=1e-12) and v[1] == pytest.approx(v[0], rel=1e-9)
+    exact = 0.01 + 0.05 * -np.expm1(-100.0 * gam[2:]) / gam[2:]
+    assert np.allclose(v[2:], exact, rtol=1e-12)
+    assert v[-1] == pytest.approx(0.01 + 0.05 / 1e6, rel=1e-9)  # m gamma >> 1: Bingham
+    assert np.all(np.diff(v) <= 0)  # shear thinning
+    capped = nu(0.05, cap=1.0)
+    assert capped.max() == 1.0 and np.array_equal(capped, np.minimum(v, 1.0))
+    # walls (kind != 0) and other materials keep the viscosity they had
+    kind[0], material[1] = 1, -1
+    other = rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([0.01]), np.array([0.05]),
+                                     np.array([100.0]), np.array([np.inf]))
+    assert other[0] == -1.0 and other[1] == -1.0
+
+
+# ------------------------------------------------------------------ implicit viscous solve
+def _box(nx, ny, ring):
+    """A full lattice; the outer `ring` rows are wall particles (kind 1), the rest fluid."""
+    pos = lattice(nx, ny)
+    kind = np.where(interior(pos, (ring - 0.5) * L0), 0, 1).astype(np.int8)
+    order = np.argsort(kind, kind="stable")  # fluid first, as the project orders particles
+    return np.ascontiguousarray(pos[order]), kind[order]
+
+
+def test_implicit_solve_is_backward_euler_of_the_mps_laplacian_for_a_sine_mode():
+    """u = sin(k x) is an eigenvector of the MPS Laplacian on a full lattice, with eigenvalue -k_h^2,
+    k_h^2 = (2d/(n0 lambda)) sum_j w_j (1 - cos(k x_j)). With the walls (4 rows, more than re_lap) held at the
+    new exact value, one backward-Euler step of dt gives u* = sin(k x) / (1 + nu dt k_h^2) at every fluid particle
+    (reference: the discrete equations themselves; tolerance: the solve's 1e-10), at 50x the explicit limit. And
+    k_h^2 is the continuous k^2 to 1% at 40 l0 per wavelength (consistency of the MPS Laplacian: the error is
+    second order in k l0, -0.57% here)."""
+    re = 3.1 * L0
+    n0, lam, _ = op.lattice_constants(re, L0, 2)
+    pos, kind = _box(40, 12, 4)
+    k = 2 * np.pi / (40 * L0)
+    off = lattice(9, 9) - 4 * L0
+    r = np.linalg.norm(off, axis=1)
+    w = np.where((r > 0) & (r < re), re / np.where(r > 0, r, 1) - 1, 0.0)
+    kh2 = 4.0 / (n0 * lam) * np.sum(w * (1 - np.cos(k * off[:, 0])))
+    assert kh2 == pytest.approx(k * k, rel=0.01)
+    nu = 0.05
+    dt = 50 * lam / (4 * nu)  # 50x the forward-Euler limit lambda / (2 d nu)
+    decay = 1.0 / (1.0 + nu * dt * kh2)
+    vel = np.zeros_like(pos)
+    vel[:, 0] = np.sin(k * pos[:, 0])
+    vel[kind != 0, 0] *= decay  # Dirichlet walls at the new value
+    start, index = neighbor_list(pos, re)
+    rho = np.full(len(pos), 1000.0)
+    for mode in VISCOSITY_MODES.values():
+        iv = ImplicitViscosity(2, n0, lam, re, mode)
+        u, x = iv.predict(pos, vel, kind, np.full(len(pos), nu), rho, start, index, np.zeros(2), dt)
+        fluid = kind == 0
+        assert np.allclose(u[fluid, 0], np.sin(k * pos[fluid, 0]) * decay, rtol=0, atol=1e-8)
+        assert np.abs(u[fluid, 1]).max() < 1e-12
+        assert np.array_equal(u[~fluid], vel[~fluid]) and np.array_equal(x[~fluid], pos[~fluid])
+
+
+@pytest.mark.parametrize("mode", list(VISCOSITY_MODES))
+def test_implicit_equals_explicit_for_small_dt(mode):
+    """Backward and forward Euler of the same operator (operators.viscous_acceleration, same pair viscosity and
+    walls) differ by O(dt^2) per step: their difference, relative to the viscous change dt |a|, is O(dt nu / lambda)."""
+    rng = np.random.default_rng(3)
+    re = 3.1 * L0
+    n0, lam, _ = op.lattice_constants(re, L0, 2)
+    pos, kind = _box(20, 20, 4)
+    pos = np.ascontiguousarray(pos + np.where(kind[:, None] == 0, rng.uniform(-0.1, 0.1, pos.shape) * L0, 0.0))
+    vel = np.where(kind[:, None] == 0, rng.normal(size=pos.shape), 0.0)
+    nu = np.where(kind == 0, rng.uniform(0.01, 0.1, len(pos)), 0.0)
+    rho = np.where(kind == 0, rng.uniform(1000, 2000, len(pos)), 1500.0)
+    g = np.array([0.0, -9.81])
+    start, index = neighbor_list(pos, re)
+    m = VISCOSITY_MODES[mode]
+    iv = ImplicitViscosity(2, n0, lam, re, m)
+    errs = []
+    for frac in (1e-3, 1e-4):
+        dt = frac * lam / (4 * 0.1)
+        acc = op.viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, m)
+        ue, xe = predict(pos, vel, acc, kind, g, dt)
+        ui, xi = iv.predict(pos, vel, kind, nu, rho, start, index, g, dt)
+        errs.append(np.abs(ui - ue).max() / (dt * np.abs(acc).max()))
+    assert errs[0] < 1e-2 and errs[1] < 1e-3 and errs[1] < 0.2 * errs[0]  # first order in dt, as O(dt^2)/dt
+
+
+# ------------------------------------------------------------------ case keys
+def _slump_raw(**rheology):
+    from mps_cli.case import load_raw
+
+    raw = load_raw(CASES / "bingham_slump.toml")
+    raw["materials"]["mud"]["rheology"] = {"model": "bingham", "yield_stress": 50.0, **rheology}
+    return raw
+
+
+@pytest.mark.parametrize("rheology, message", [
+    ({"model": "bingham"}, "rheology.yield_stress: missing required key"),
+    ({"model": "bingham", "yield_stress": -1.0}, "rheology.yield_stress: must be >= 0"),
+    ({"model": "bingham", "yield_stress": 10.0, "regularization": 0.0}, "rheology.regularization: must be > 0"),
+    ({"model": "bingham", "yield_stress": 10.0, "max_viscosity": 1e-3}, "rheology.max_viscosity: must be >= the plastic"),
+    ({"model": "bingham", "yield_stress": 10.0, "consolidation_coefficient": 1e-3},
+     "rheology.consolidation_coefficient: only used with model = \"liquefied\" (model is 'bingham')"),
+    ({"model": "newtonian", "yield_stress": 10.0}, "rheology.yield_stress: only used with model = \"bingham\""),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "max_viscosity": 10.0},
+     "rheology.max_viscosity: only used with model = \"bingham\" (model is 'liquefied')"),
+    ({"model": "bingham", "yield_stres": 10.0}, "did you mean 'yield_stress'"),
+])
+def test_bingham_keys_are_validated(rheology, message):
+    inline = "{" + ", ".join(f"{k} = {v!r}".replace("'", '"') for k, v in rheology.items()) + "}"
+    with pytest.raises(CaseError) as exc:
+        load_case(CASES / "hamada1998.toml", [f"materials.sand.rheology={inline}"])
+    assert "materials.sand.rheology" in str(exc.value) and message in str(exc.value), str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_viscosity_scheme_defaults_and_bingham_needs_implicit():
+    assert load_case(CASES / "hamada1998.toml").solver.viscosity_scheme == "explicit"
+    assert load_case(CASES / "hamada1998.toml", ["solver.viscosity_scheme=\"implicit\""]).solver.viscosity_scheme == "implicit"
+    raw = _slump_raw()
+    del raw["solver"]["viscosity_scheme"]
+    case = parse_case(raw, "slump")
+    assert case.solver.viscosity_scheme == "implicit"  # switched on by the bingham material
+    r = case.materials[0].rheology
+    assert (r.yield_stress, r.plastic_viscosity, r.regularization, r.max_viscosity) == (50.0, 0.005, 1000.0, 1000.0)
+    assert parse_case(case_to_dict(case), "again") == case  # the resolved case reads back the same
+    raw["solver"]["viscosity_scheme"] = "explicit"
+    with pytest.raises(CaseError, match=r"solver\.viscosity_scheme: \"explicit\" cannot carry .* 'mud'"):
+        parse_case(raw, "slump")
+    with pytest.raises(CaseError, match=r"solver\.viscosity_scheme: got 'semi'; allowed: explicit, implicit"):
+        load_case(CASES / "hamada1998.toml", ["solver.viscosity_scheme=\"semi\""])
+
+
+def test_implicit_scheme_drops_the_viscous_time_step_limit():
+    from mps_cli.info import stability_report
+
+    stiff = ["time.adaptive=true", "time.step=0.01", "materials.sand.kinematic_viscosity=0.1"]  # viscous limit binds
+    explicit = load_case(CASES / "hamada1998.toml", stiff)
+    implicit = load_case(CASES / "hamada1998.toml", stiff + ["solver.viscosity_scheme=\"implicit\""])
+    se, si = (Simulation(c, build_particles(c)) for c in (explicit, implicit))
+    c = Constants.from_case(explicit)
+    assert se.stable_dt(0.0) == pytest.approx(min(explicit.time.step, c.viscous_dt_limit(0.1, 0.5),
+                                                  c.courant_dt_limit(se.wave_speed, 0.2)))
+    assert si.stable_dt(0.0) == pytest.approx(min(implicit.time.step, c.courant_dt_limit(si.wave_speed, 0.2)))
+    assert si.stable_dt(0.0) > se.stable_dt(0.0)
+    rep = stability_report(load_case(CASES / "hamada1998.toml", ["time.step=0.01", "solver.viscosity_scheme=\"implicit\""]))
+    assert rep["viscous"] == math.inf and not any("viscous" in v for v in rep["violations"])
+
+
+# ------------------------------------------------------------------ output and resume
+def _tiny(end_time, vtu=True):
+    raw = _slump_raw()
+    raw["fluid"][0]["max"] = [0.05, 0.08]
+    raw["tank"]["max"] = [0.2, 0.1]
+    raw["time"].update(end_time=end_time, output_interval=0.01)
+    raw["output"]["vtu"] = vtu
+    return parse_case(raw, "tiny")
+
+
+def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path):
+    """HDF5 and VTU carry effective_viscosity (m^2/s); a run to T/2 resumed to T equals a run to T bit for bit."""
+    run_case(_tiny(0.04), tmp_path / "full", quiet=True)
+    run_case(_tiny(0.02), tmp_path / "half", quiet=True)
+    assert resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)["completed"]
+    with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
+        assert len(a["snapshots"]) == len(b["snapshots"]) == 5
+        for name in a["snapshots"]:
+            for k in ("position", "velocity", "effective_viscosity"):
+                assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
+        nu = a["snapshots/000004/effective_viscosity"][()]
+        kind = a["particles/kind"][()]
+    fluid = kind == 0
+    assert np.all(nu[fluid] >= 0.005) and np.all(nu[fluid] <= 0.005 + 50.0)  # nu_p .. nu_p + tau_y m / rho
+    assert np.all((nu[~fluid] == 0.0) | ((nu[~fluid] >= 0.005) & (nu[~fluid] <= 0.005 + 50.0)))  # walls: the fluid's
+    assert np.any(nu[~fluid] > 0.0)
+    mesh = meshio.read(tmp_path / "full" / "vtu" / "bingham_slump_000004.vtu")
+    assert np.array_equal(mesh.point_data["effective_viscosity"], nu)
+
+
+def test_newtonian_runs_write_no_effective_viscosity(tmp_path):
+    case = load_case(CASES / "dambreak.toml", ["time.end_time=0.002", "time.output_interval=0.002", "output.vtu=false"])
+    run_case(case, tmp_path / "run", quiet=True)
+    _, snaps = read_snapshots(tmp_path / "run" / "particles.h5")
+    assert "effective_viscosity" not in snaps[-1][2]
+
+
+# ------------------------------------------------------------------ validation: Liu & Mei (1989) slump
+BIN = 5  # columns (of width l0) averaged into one height: a single column's top particle is only good to l0/2
+MIDDLE = (0.25, 0.75)  # the middle of the deposit, as fractions of the front position x_N
+HEIGHT_TOLERANCE = 0.10  # relative, the issue's target
+STOPPED_SPEED = 0.02  # m/s: "stopped" = every particle slower than this over the last 0.5 s (the collapse peaks at
+#                       0.6 m/s; sqrt(g H0) = 1.7 m/s); the residual is the particle-scale noise of MPS (README)
+
+
+def deposit_profile(position, l0):
+    """(x_c, h, x_N): column centres (m) and surface heights (m, top particle centre + l0/2) of the deposit, the
+    contiguous run of occupied l0-wide columns from the wall at x = 0, and its front x_N (m, the right edge of
+    the last occupied column: the most advanced particle still attached to the bulk, to l0/2)."""
+    col = np.floor(position[:, 0] / l0 + 1e-9).astype(int)
+    top = np.full(col.max() + 1, -np.inf)
+    np.maximum.at(top, col, position[:, 1])
+    empty = ~np.isfinite(top)
+    k = int(np.argmax(empty)) if empty.any() else len(top)
+    xc = (np.arange(k) + 0.5) * l0
+    return xc, top[:k] + 0.5 * l0, k * l0
+
+
+def front(position, l0):
+    """x (m) of the most advanced particle of the deposit (:func:`deposit_profile`)."""
+    x_n = deposit_profile(position, l0)[2]
+    return float(position[position[:, 0] < x_n, 0].max())
+
+
+def liu_mei(x, x_n, tau_y, rho, g):
+    """Final shallow-layer Bingham profile h(x) = sqrt(2 tau_y (x_N - x) / (rho g)) (Liu & Mei 1989, JFM 207:505)."""
+    return np.sqrt(np.maximum(2.0 * tau_y * (x_n - x) / (rho * g), 0.0))
+
+
+def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path):
+    """cases/bingham_slump.toml: the deposit's surface, in 5-column bins over the middle half of the deposit
+    [0.25, 0.75] x_N, within 10% of Liu & Mei's h(x) with x_N the simulated front, and the flow stopped."""
+    case = load_case(CASES / "bingham_slump.toml")
+    m = run_case(case, tmp_path / "run", quiet=True)
+    static, snaps = read_snapshots(tmp_path / "run" / "particles.h5", fields=("position", "velocity"))
+    fluid = static["kind"] == 0
+    mud = case.materials[0]
+    tau_y, rho, g, l0 = mud.rheology.yield_stress, mud.density, abs(case.gravity[1]), case.spacing
+    t_end, _, last = snaps[-1]
+    xc, h, x_n = deposit_profile(last["position"][fluid], l0)
+    nb = len(xc) // BIN
+    xb = xc[: nb * BIN].reshape(nb, BIN).mean(axis=1)
+    hb = h[: nb * BIN].reshape(nb, BIN).mean(axis=1)
+    tb = liu_mei(xc[: nb * BIN], x_n, tau_y, rho, g).reshape(nb, BIN).mean(axis=1)
+    mid = (xb > MIDDLE[0] * x_n) & (xb < MIDDLE[1] * x_n)
+    err = (hb - tb) / tb
+    speeds = [np.linalg.norm(s["velocity"][fluid], axis=1).max() for t, _, s in snaps if t >= t_end - 0.5 - 1e-9]
+    front_1s = [front(s["position"][fluid], l0) for t, _, s in snaps if abs(t - (t_end - 1.0)) < 1e-9]
+    # mass: the shallow-layer deposit of the same area would end at x_N = (3 H0 L0 / (2 sqrt(2a)))^(2/3), a = tau/(rho g)
+    b = case.blocks[0]
+    x_mass = (3 * (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]) / (2 * math.sqrt(2 * tau_y / (rho * g)))) ** (2 / 3)
+    print(f"\nbingham slump: x_N = {x_n:.3f} m (mass-conserving theory {x_mass:.3f} m), "
+          f"h(x) - Liu & Mei over [{MIDDLE[0]}, {MIDDLE[1]}] x_N: max {np.abs(err[mid]).max():.1%}, mean {err[mid].mean():+.1%}; "
+          f"bins: {' '.join(f'{x:.3f}:{e:+.3f}' for x, e in zip(xb, err))}; max speed over the last 0.5 s "
+          f"{max(speeds):.4f} m/s; front particle moved {front(last['position'][fluid], l0) - front_1s[0]:.4f} m in the last 1 s; {m['steps']} steps, "
+          f"{m['wall_seconds']:.1f} s wall")
+    assert m["completed"] and m["frozen_particles"] == 0
+    assert mid.sum() >= 6
+    assert np.abs(err[mid]).max() <= HEIGHT_TOLERANCE, err[mid]
+    assert max(speeds) < STOPPED_SPEED
+    assert front(last["position"][fluid], l0) - front_1s[0] < l0  # less than one particle spacing in the last second
