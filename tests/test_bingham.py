@@ -248,7 +248,8 @@ def _tiny(end_time, vtu=True):
 
 
 def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path):
-    """HDF5 and VTU carry effective_viscosity (m^2/s); a run to T/2 resumed to T equals a run to T bit for bit."""
+    """HDF5 and VTU (and `mps export`) carry effective_viscosity (m^2/s); a run to T/2 resumed to T equals a run to
+    T bit for bit."""
     run_case(_tiny(0.04), tmp_path / "full", quiet=True)
     run_case(_tiny(0.02), tmp_path / "half", quiet=True)
     assert resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)["completed"]
@@ -265,6 +266,10 @@ def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path):
     assert np.any(nu[~fluid] > 0.0)
     mesh = meshio.read(tmp_path / "full" / "vtu" / "bingham_slump_000004.vtu")
     assert np.array_equal(mesh.point_data["effective_viscosity"], nu)
+    from mps_cli.export import export_vtu
+
+    export_vtu(tmp_path / "full", tmp_path / "exported")  # `mps export` writes it too
+    assert np.array_equal(meshio.read(tmp_path / "exported" / "bingham_slump_000004.vtu").point_data["effective_viscosity"], nu)
 
 
 def test_newtonian_runs_write_no_effective_viscosity(tmp_path):
