@@ -31,9 +31,11 @@ class Rheology:
     ``newtonian`` (default): the constant ``kinematic_viscosity``. ``liquefied``:
     the same viscosity (not yet coupled to the pore pressure) plus an excess
     pore pressure per particle that dissipates by consolidation (Terzaghi 1943,
-    ``mps_cli/consolidation.py``). ``bingham``: a yield stress and a plastic
-    viscosity, regularised after Papanastasiou (1987) (``mps_cli/rheology.py``);
-    the keys of one model are refused for the others (``MODEL_KEYS``).
+    ``mps_cli/consolidation.py``); with a ``friction_angle`` its yield stress
+    is the Mohr-Coulomb strength of the recovered effective stress, regularised
+    like bingham (``mps_cli/rheology.py``). ``bingham``: a yield stress and a
+    plastic viscosity, regularised after Papanastasiou (1987); the keys of one
+    model are refused for the others (``MODEL_KEYS``).
     """
 
     model: str = "newtonian"  # "newtonian" | "liquefied" | "bingham"
@@ -43,11 +45,17 @@ class Rheology:
     yield_stress: float | None = None  # tau_y, Pa (bingham)
     plastic_viscosity: float | None = None  # nu_p, kinematic, m^2/s (bingham; default the material's kinematic_viscosity)
     regularization: float | None = None  # Papanastasiou exponent m, s (bingham)
-    max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham)
+    max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham; liquefied with phi)
+    friction_angle: float | None = None  # phi, degrees: tau_y = max(sigma'_v0 - u_e, 0) tan(phi) (liquefied; None: no yield)
 
     @property
     def liquefied(self) -> bool:
         return self.model == "liquefied"
+
+    @property
+    def yields(self) -> bool:
+        """A yield stress (bingham, or liquefied with a friction angle): the effective viscosity of rheology.py."""
+        return self.model == "bingham" or (self.liquefied and self.friction_angle is not None)
 
 
 @dataclass(frozen=True)
@@ -242,8 +250,8 @@ MATERIAL_KEYS = {
     "kinematic_viscosity": Key("float", REQUIRED, non_negative, doc="m^2/s"),
     "rheology": Key("table", None, doc="[materials.<name>.rheology], RHEOLOGY_KEYS"),
 }
-# [materials.<name>.rheology]; every key but `model` belongs to one model (MODEL_KEYS): "liquefied"
-# (consolidation.py) or "bingham" (rheology.py), and is refused for the others
+# [materials.<name>.rheology]; every key but `model` belongs to the models of MODEL_KEYS: "liquefied"
+# (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
 RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
@@ -257,10 +265,13 @@ RHEOLOGY_KEYS = {
     "plastic_viscosity": Key("float", None, non_negative, doc="nu_p, kinematic, m^2/s"),
     "regularization": Key("float", DEFAULT_REGULARIZATION, positive, doc="Papanastasiou m, s"),
     "max_viscosity": Key("float", DEFAULT_MAX_VISCOSITY, positive, doc="cap on nu_eff, m^2/s"),
+    "friction_angle": Key("float", None, lambda v: None if 0.0 <= v < 90.0 else "must lie in [0, 90) degrees",
+                          doc="phi, degrees"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
-MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY, "bingham": BINGHAM_ONLY}
+LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity")  # liquefied: the Mohr-Coulomb yield stress
+MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
 FREE_TABLES = ("reference", "postprocess")
@@ -388,12 +399,12 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     sv = dict(t["solver"])
     if sv["relaxation"] is None:
         sv["relaxation"] = DEFAULT_RELAXATION[sv["pressure_source"]]
-    bingham = [m.name for m in materials if m.rheology.model == "bingham"]
+    bingham = [m.name for m in materials if m.rheology.yields]
     if sv["viscosity_scheme"] is None:
         sv["viscosity_scheme"] = "implicit" if bingham else "explicit"
     elif bingham and sv["viscosity_scheme"] == "explicit":
-        ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the bingham "
-                 f"material {bingham[0]!r} (far beyond the explicit limit); allowed with bingham: \"implicit\"")
+        ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the yield-stress "
+                 f"material {bingham[0]!r} (far beyond the explicit limit); allowed with a yield stress: \"implicit\"")
     if sv["re_laplacian"] < sv["re_number_density"]:
         ctx.fail("solver.re_laplacian", "must be >= solver.re_number_density")
     # the dummy rows must complete the number density of the pressure rows
@@ -437,12 +448,10 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
         return Rheology()
     r = _table(ctx, f"{path}.rheology", raw, RHEOLOGY_KEYS, dim)
     model = r["model"]
-    for other, keys in MODEL_KEYS.items():
-        if other == model:
-            continue
-        for k in keys:
-            if k in raw:
-                ctx.fail(f"{path}.rheology.{k}", f"only used with model = \"{other}\" (model is {model!r})")
+    for k in raw:
+        if k != "model" and k not in MODEL_KEYS[model]:
+            users = " or ".join(f"model = \"{o}\"" for o, keys in MODEL_KEYS.items() if k in keys)
+            ctx.fail(f"{path}.rheology.{k}", f"only used with {users} (model is {model!r})")
     if model == "newtonian":
         return Rheology(model=model)
     if model == "bingham":
@@ -460,7 +469,16 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
     if density <= PORE_WATER_DENSITY:
         ctx.fail(f"{path}.density", f"{density:g} kg/m^3: model = \"liquefied\" needs the saturated density above the "
                  f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
-    return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})
+    phi = r["friction_angle"]
+    if phi is None:
+        for k in ("regularization", "max_viscosity"):
+            if k in raw:
+                ctx.fail(f"{path}.rheology.{k}", "only used with a friction_angle (the yield stress of the liquefied model)")
+        return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})
+    if r["max_viscosity"] < kinematic_viscosity:
+        ctx.fail(f"{path}.rheology.max_viscosity", f"must be >= the material's kinematic_viscosity "
+                 f"{kinematic_viscosity:g} m^2/s, got {r['max_viscosity']!r}")
+    return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
 
 
 def _fmt_vec(v) -> str:

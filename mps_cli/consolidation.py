@@ -41,10 +41,12 @@ u_e0 = ratio max(sigma'_v0) for every particle of the material
 (``"uniform"``: the one-dimensional Terzaghi problem, for validation). The
 vertical is the last coordinate axis.
 
-Not coupled yet: u_e is computed and written to the snapshots, but it does not
-change the viscosity; the liquefied material flows with its
-``kinematic_viscosity`` like a newtonian one (the rheology coupling is the
-next step of issue 8).
+Coupling: without a ``friction_angle`` u_e is computed and written to the
+snapshots but does not change the viscosity (the liquefied material flows with
+its ``kinematic_viscosity`` like a newtonian one). With a ``friction_angle`` phi,
+the recovered effective stress gives the yield stress
+tau_y = max(sigma'_v0 - u_e, 0) tan(phi) of a regularised Bingham law
+(``rheology.py``), with the implicit viscous solve (``viscous.py``).
 """
 
 from __future__ import annotations

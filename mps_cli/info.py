@@ -116,7 +116,10 @@ def case_info(case: Case) -> str:
         r = m.rheology
         if r.liquefied:
             lines.append(f"    liquefied: c_v = {r.consolidation_coefficient:g} m^2/s, initial pore pressure "
-                         f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g} (consolidation only; viscosity not coupled)")
+                         f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
+                         + (" (consolidation only; viscosity not coupled)" if r.friction_angle is None else
+                            f"; yield stress max(sigma'_v0 - u_e, 0) tan({r.friction_angle:g} deg), m = "
+                            f"{r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s (implicit viscous solve)"))
         if r.model == "bingham":
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "

@@ -13,6 +13,20 @@ rho       the material's density, kg/m^3
 m         regularisation exponent, s               (``regularization``)
 nu_max    cap on nu_eff, m^2/s                     (``max_viscosity``)
 
+Liquefied sand (``rheology.model = "liquefied"`` with a ``friction_angle``
+phi): the same law with nu_p the material's ``kinematic_viscosity`` and a
+per-particle yield stress, the Mohr-Coulomb strength (cohesionless) of the
+effective stress recovered as the excess pore pressure dissipates
+(consolidation.py):
+
+    tau_y,i = max(sigma'_v0,i - u_e,i, 0) tan(phi)
+
+with sigma'_v0 the initial vertical effective stress of the particle (from
+the initial geometry, not updated as the sand moves) and u_e its excess pore
+pressure at the end of the last step. A fully liquefied particle (u_e =
+sigma'_v0) has no strength and flows with its kinematic viscosity; a drained
+one has regained the full tan(phi) sigma'_v0.
+
 As gamma_dot -> 0 the law tends to nu_p + tau_y m / rho (finite: the
 "unyielded" material creeps at a shear rate of order 1/m), so the cap only
 matters when tau_y m / rho would exceed it. Such viscosities are far beyond
@@ -54,8 +68,8 @@ BINGHAM = 1  # model code in the per-material array `model` of the kernels (0: v
 
 
 def bingham_materials(case: Case) -> np.ndarray:
-    """(n_materials,) bool: which materials use the Bingham model."""
-    return np.array([m.rheology.model == "bingham" for m in case.materials], dtype=np.bool_)
+    """(n_materials,) bool: which materials have a yield stress (bingham, or liquefied with a friction angle)."""
+    return np.array([m.rheology.yields for m in case.materials], dtype=np.bool_)
 
 
 def active(case: Case) -> bool:
@@ -143,11 +157,13 @@ def papanastasiou(gamma, nu_p, tau_over_rho, m, nu_max):
 
 
 @njit(cache=True, parallel=True)
-def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max):
+def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max, tau_over_rho_particle):
     """Per-particle kinematic viscosity (m^2/s): the regularised Bingham law for fluid particles of a material
     with model[material] == BINGHAM, `nu` (as it is) for every other particle.
 
-    Per-material arrays: model (int), nu_p (m^2/s), tau_over_rho = tau_y / rho (m^2/s^2), m (s), nu_max (m^2/s).
+    Per-material arrays: model (int), nu_p (m^2/s), tau_over_rho = tau_y / rho (m^2/s^2), m (s), nu_max (m^2/s);
+    `tau_over_rho_particle` (n,), m^2/s^2: a per-particle yield stress / rho added to the material's (the
+    Mohr-Coulomb strength of a liquefied material; zeros for bingham).
     """
     n = gamma.shape[0]
     out = nu.copy()
@@ -155,7 +171,7 @@ def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m,
         k = material[i]
         if kind[i] != FLUID or k < 0 or model[k] != BINGHAM:
             continue
-        out[i] = papanastasiou(gamma[i], nu_p[k], tau_over_rho[k], m[k], nu_max[k])
+        out[i] = papanastasiou(gamma[i], nu_p[k], tau_over_rho[k] + tau_over_rho_particle[i], m[k], nu_max[k])
     return out
 
 
@@ -200,19 +216,41 @@ class Rheology:
         mats = case.materials
         self.re, self.n0 = re, n0  # gradient radius (m) and its full-lattice number density
         self.re_lap = re_lap  # Laplacian radius (m): the walls' viscosity
-        self.model = np.array([BINGHAM if m.rheology.model == "bingham" else 0 for m in mats], dtype=np.int64)
+        self.model = np.array([BINGHAM if m.rheology.yields else 0 for m in mats], dtype=np.int64)
         r = [m.rheology for m in mats]
-        self.nu_p = np.array([x.plastic_viscosity or 0.0 for x in r])  # m^2/s
+        # plastic viscosity: bingham's, or a liquefied material's kinematic_viscosity (m^2/s)
+        self.nu_p = np.array([x.plastic_viscosity if x.model == "bingham" else m.kinematic_viscosity
+                              for x, m in zip(r, mats)])
+        # liquefied with a friction angle: tau_y = max(sigma'_v0 - u_e, 0) tan(phi), per particle
+        self.tan_phi = np.array([math.tan(math.radians(x.friction_angle)) if x.liquefied and x.friction_angle is not None
+                                 else 0.0 for x in r])
+        self.mohr_coulomb = bool(np.any(self.tan_phi > 0.0))
         self.tau_over_rho = np.array([(x.yield_stress or 0.0) / m.density for x, m in zip(r, mats)])  # m^2/s^2
+        self.rho = np.array([m.density for m in mats])  # kg/m^3
         self.m = np.array([x.regularization or 0.0 for x in r])  # s
         self.nu_max = np.array([x.max_viscosity or np.inf for x in r])  # m^2/s
         self.gamma = None  # shear rate (1/s) of the last call, for diagnostics
 
-    def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index) -> np.ndarray:
+    def yield_stress(self, material, kind, pore_pressure, stress0) -> np.ndarray:
+        """(n,) Pa: the Mohr-Coulomb yield stress max(sigma'_v0 - u_e, 0) tan(phi) of the particles of liquefied
+        materials with a friction angle (sigma'_v0, u_e: consolidation.py), 0 elsewhere (bingham: per material)."""
+        n = material.shape[0]
+        if not self.mohr_coulomb or pore_pressure is None:
+            return np.zeros(n)
+        k = np.maximum(material, 0)
+        tan_phi = np.where((material >= 0) & (kind == FLUID), self.tan_phi[k], 0.0)
+        return np.maximum(stress0 - pore_pressure, 0.0) * tan_phi
+
+    def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index, pore_pressure=None,
+                  stress0=None) -> np.ndarray:
         """New per-particle kinematic viscosity (m^2/s) from the velocity `vel` at `pos` (neighbour list (start,
         index) at the gradient radius or beyond, (lap_start, lap_index) at the Laplacian radius or beyond):
-        the Bingham law for bingham particles, `nu` for other fluid particles, and :func:`wall_viscosity` for walls."""
+        the Bingham law for bingham particles and for liquefied ones with a friction angle (yield stress from
+        `pore_pressure` u_e and `stress0` sigma'_v0, Pa, :meth:`yield_stress`), `nu` for other fluid particles, and
+        :func:`wall_viscosity` for walls."""
         self.gamma = shear_rate(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
+        tau_p = self.yield_stress(material, kind, pore_pressure, stress0)
+        k = np.maximum(material, 0)
         nu = effective_viscosity(self.gamma, material, kind, nu, self.model, self.nu_p, self.tau_over_rho,
-                                 self.m, self.nu_max)
+                                 self.m, self.nu_max, tau_p / self.rho[k])
         return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)

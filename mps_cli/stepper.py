@@ -213,7 +213,7 @@ class Stepper:
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
             p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
-                                                  start, index)
+                                                  start, index, p.pore_pressure, p.effective_stress0)
         if self.viscous is None:
             acc = op.viscous_acceleration(
                 p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,

@@ -89,7 +89,7 @@ def test_papanastasiou_limits():
 
     def nu(tau_over_rho, nu_p=0.01, m=100.0, cap=np.inf):
         return rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([nu_p]), np.array([tau_over_rho]),
-                                        np.array([m]), np.array([cap]))
+                                        np.array([m]), np.array([cap]), np.zeros(n))
 
     assert np.array_equal(nu(0.0), np.full(n, 0.01))
     v = nu(0.05)
@@ -103,8 +103,13 @@ def test_papanastasiou_limits():
     # walls (kind != 0) and other materials keep the viscosity they had
     kind[0], material[1] = 1, -1
     other = rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([0.01]), np.array([0.05]),
-                                     np.array([100.0]), np.array([np.inf]))
+                                     np.array([100.0]), np.array([np.inf]), np.zeros(n))
     assert other[0] == -1.0 and other[1] == -1.0
+    # a per-particle yield stress (liquefied) adds to the material's
+    per = rheo.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
+                                   np.array([0.01]), np.array([0.0]), np.array([100.0]), np.array([np.inf]),
+                                   np.full(n, 0.05))
+    assert np.array_equal(per, v)
 
 
 # ------------------------------------------------------------------ implicit viscous solve
@@ -193,7 +198,13 @@ def _slump_raw(**rheology):
      "rheology.consolidation_coefficient: only used with model = \"liquefied\" (model is 'bingham')"),
     ({"model": "newtonian", "yield_stress": 10.0}, "rheology.yield_stress: only used with model = \"bingham\""),
     ({"model": "liquefied", "consolidation_coefficient": 1e-3, "max_viscosity": 10.0},
-     "rheology.max_viscosity: only used with model = \"bingham\" (model is 'liquefied')"),
+     "rheology.max_viscosity: only used with a friction_angle"),
+    ({"model": "bingham", "yield_stress": 10.0, "friction_angle": 30.0},
+     "rheology.friction_angle: only used with model = \"liquefied\" (model is 'bingham')"),
+    ({"model": "newtonian", "regularization": 10.0},
+     "rheology.regularization: only used with model = \"liquefied\" or model = \"bingham\" (model is 'newtonian')"),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "friction_angle": 90.0},
+     "rheology.friction_angle: must lie in [0, 90) degrees"),
     ({"model": "bingham", "yield_stres": 10.0}, "did you mean 'yield_stress'"),
 ])
 def test_bingham_keys_are_validated(rheology, message):
@@ -343,3 +354,64 @@ def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path):
     assert np.abs(err[mid]).max() <= HEIGHT_TOLERANCE, err[mid]
     assert max(speeds) < STOPPED_SPEED
     assert front(last["position"][fluid], l0) - front_1s[0] < l0  # less than one particle spacing in the last second
+
+
+# ------------------------------------------------------------------ liquefied: Mohr-Coulomb yield from effective stress
+def _sand_block(ratio, cv=1e-6, phi=30.0, end_time=0.6):
+    """A 0.1 m x 0.1 m liquefied sand block (1900 kg/m^3, nu = 1e-2 m^2/s) against the wall, phi = 30 degrees."""
+    raw = {"case": {"name": "sand_block"}, "particles": {"spacing": L0}, "physics": {"gravity": [0.0, -9.81]},
+           "materials": {"sand": {"density": 1900.0, "kinematic_viscosity": 1e-2, "rheology": {
+               "model": "liquefied", "consolidation_coefficient": cv, "initial_pore_pressure_ratio": ratio,
+               "friction_angle": phi}}},
+           "fluid": [{"material": "sand", "min": [0.0, 0.0], "max": [0.1, 0.1]}],
+           "tank": {"min": [0.0, 0.0], "max": [0.4, 0.15]},
+           "time": {"end_time": end_time, "step": 2e-3, "adaptive": True, "output_interval": end_time},
+           "solver": {"linear_solver": "cg", "viscosity_average": "harmonic"}, "output": {"vtu": False}}
+    return parse_case(raw, "sand_block")
+
+
+def test_liquefied_yield_stress_is_mohr_coulomb_of_the_effective_stress():
+    """tau_y = max(sigma'_v0 - u_e, 0) tan(phi): none while fully liquefied, tan(phi) sigma'_v0 once drained."""
+    case = _sand_block(1.0)
+    assert case.solver.viscosity_scheme == "implicit" and rheo.active(case)
+    r = case.materials[0].rheology
+    assert (r.friction_angle, r.regularization, r.max_viscosity) == (30.0, 1000.0, 1000.0)
+    assert parse_case(case_to_dict(case), "again") == case
+    p = build_particles(case)
+    c = Constants.from_case(case)
+    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    fluid = p.kind == 0
+    assert np.array_equal(rh.yield_stress(p.material, p.kind, p.pore_pressure, p.effective_stress0), np.zeros(p.n))
+    half = p.pore_pressure * 0.5
+    tau = rh.yield_stress(p.material, p.kind, half, p.effective_stress0)
+    assert np.allclose(tau[fluid], 0.5 * p.effective_stress0[fluid] * math.tan(math.radians(30.0)), rtol=1e-12)
+    assert np.all(tau[~fluid] == 0.0) and tau.max() > 0
+    # at rest and fully liquefied the viscosity is the kinematic viscosity (no strength), not the regularised plateau
+    start, index = neighbor_list(p.position, c.re_lap)
+    nu = rh.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, start, index, start, index,
+                      p.pore_pressure, p.effective_stress0)
+    assert np.allclose(nu[fluid], 1e-2, rtol=1e-12)
+    nu = rh.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, start, index, start, index,
+                      np.zeros(p.n), p.effective_stress0)  # drained: nu_p + tau_y m / rho
+    assert np.allclose(nu[fluid], np.minimum(1e-2 + p.effective_stress0[fluid] * math.tan(math.radians(30.0)) * 1000.0
+                                             / 1900.0, 1000.0), rtol=1e-12)
+    with pytest.raises(CaseError, match=r"solver\.viscosity_scheme: \"explicit\" cannot carry"):
+        raw = case_to_dict(case)
+        raw["solver"]["viscosity_scheme"] = "explicit"
+        parse_case(raw, "sand_block")
+
+
+def test_consolidated_sand_holds_a_steeper_slope_than_liquefied_sand():
+    """The same block released fully liquefied (ratio 1, c_v so small nothing dissipates inside) and with its
+    effective stress recovered (ratio 0): the strong block spreads less and stays higher after 0.6 s (measured:
+    front 0.171 vs 0.200 m, top 0.084 vs 0.065 m)."""
+    out = {}
+    for ratio in (0.0, 1.0):
+        case = _sand_block(ratio)
+        p = build_particles(case)
+        Simulation(case, p).run()
+        f = p.kind == 0
+        out[ratio] = (p.position[f, 0].max(), p.position[f, 1].max())
+    print(f"\nsand block after 0.6 s: consolidated front {out[0.0][0]:.3f} m, top {out[0.0][1]:.3f} m; "
+          f"liquefied front {out[1.0][0]:.3f} m, top {out[1.0][1]:.3f} m")
+    assert out[0.0][0] < out[1.0][0] - 2 * L0 and out[0.0][1] > out[1.0][1] + L0
