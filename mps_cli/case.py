@@ -29,7 +29,7 @@ class Rheology:
     """``[materials.<name>.rheology]``: the material's model (README, "Consolidation of liquefied sand").
 
     ``newtonian`` (default): the constant ``kinematic_viscosity``. ``liquefied``:
-    the same viscosity (not yet coupled to the pore pressure) plus an excess
+    the same viscosity (coupled to the pore pressure only with a friction angle) plus an excess
     pore pressure per particle that dissipates by consolidation (Terzaghi 1943,
     ``mps_cli/consolidation.py``); with a ``friction_angle`` its yield stress
     is the Mohr-Coulomb strength of the recovered effective stress, regularised
@@ -44,7 +44,7 @@ class Rheology:
     initial_pore_pressure: str = "geostatic"  # profile of u_e0: "geostatic" | "uniform" (liquefied)
     yield_stress: float | None = None  # tau_y, Pa (bingham)
     plastic_viscosity: float | None = None  # nu_p, kinematic, m^2/s (bingham; default the material's kinematic_viscosity)
-    regularization: float | None = None  # Papanastasiou exponent m, s (bingham)
+    regularization: float | None = None  # Papanastasiou exponent m, s (bingham; liquefied with phi)
     max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham; liquefied with phi)
     friction_angle: float | None = None  # phi, degrees: tau_y = max(sigma'_v0 - u_e, 0) tan(phi) (liquefied; None: no yield)
 
@@ -237,7 +237,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "restitution": Key("float", 0.2, in_range(0.0, 1.0)),
         "viscosity_average": Key("choice", "particle", choices=VISCOSITY_AVERAGES),
         "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES),
-        # default: "implicit" when a material is bingham, else "explicit" (resolved in parse_case)
+        # default: "implicit" when a material has a yield stress, else "explicit" (resolved in parse_case)
         "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES),
     },
     "output": {
@@ -399,12 +399,12 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     sv = dict(t["solver"])
     if sv["relaxation"] is None:
         sv["relaxation"] = DEFAULT_RELAXATION[sv["pressure_source"]]
-    bingham = [m.name for m in materials if m.rheology.yields]
+    yielding = [m.name for m in materials if m.rheology.yields]
     if sv["viscosity_scheme"] is None:
-        sv["viscosity_scheme"] = "implicit" if bingham else "explicit"
-    elif bingham and sv["viscosity_scheme"] == "explicit":
+        sv["viscosity_scheme"] = "implicit" if yielding else "explicit"
+    elif yielding and sv["viscosity_scheme"] == "explicit":
         ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the yield-stress "
-                 f"material {bingham[0]!r} (far beyond the explicit limit); allowed with a yield stress: \"implicit\"")
+                 f"material {yielding[0]!r} (far beyond the explicit limit); allowed with a yield stress: \"implicit\"")
     if sv["re_laplacian"] < sv["re_number_density"]:
         ctx.fail("solver.re_laplacian", "must be >= solver.re_number_density")
     # the dummy rows must complete the number density of the pressure rows
