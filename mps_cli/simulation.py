@@ -207,6 +207,8 @@ class Simulation:
         """A linear solver without carried state and a re-seeded numpy RNG (pyamg's setup draws from it):
         the state a resumed run starts from."""
         self.stepper.solver.reset()
+        if self.stepper.viscous is not None:  # the implicit viscous solve's own solver (amg keeps a hierarchy)
+            self.stepper.viscous.solver.reset()
         np.random.seed(self.step_count % 2**32)
 
     def _output(self) -> None:

@@ -154,7 +154,8 @@ class Stepper:
         # 2. effective viscosity of flow-dependent materials, implicit viscous solve; None (old path) when unused
         self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
         self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
-                                               s.max_iterations) if s.viscosity_scheme == "implicit" else None)
+                                               s.max_iterations, s.linear_solver)
+                        if s.viscosity_scheme == "implicit" else None)
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)

@@ -30,8 +30,9 @@ scaled matrix
     A_ii = s_i (1 + dt c sum_j nu_ij w_ij),  A_ij = -s_i dt c nu_ij w_ij  (j unknown),  c = 2d/(n0 lambda)
 
 is symmetric and strictly diagonally dominant with a positive diagonal
-(symmetric positive definite): Jacobi-preconditioned CG
-(``linsolve.make_solver("cg")``) to a relative residual of ``TOLERANCE``,
+(symmetric positive definite): conjugate gradients (``linsolve.make_solver``:
+AMG-preconditioned, ``"amg"``, when the case's ``solver.linear_solver`` is
+"amg", with its own hierarchy, else Jacobi, ``"cg"``) to a relative residual of ``TOLERANCE``,
 warm-started from u + dt g, one solve per component with the same matrix; a
 solve that does not converge in ``solver.max_iterations`` is repeated with the
 sparse direct solver. Assembled straight into CSR with numba, like
@@ -133,11 +134,12 @@ def _known(vel, kind, gravity, dt):
 class ImplicitViscosity:
     """Backward-Euler viscous prediction u*, x* (module docstring)."""
 
-    def __init__(self, dim: int, n0_lap: float, lam: float, re_lap: float, visc_mode: int, max_iterations: int = 2000):
+    def __init__(self, dim: int, n0_lap: float, lam: float, re_lap: float, visc_mode: int, max_iterations: int = 2000,
+                 linear_solver: str = "cg"):
         self.coef = 2.0 * dim / (n0_lap * lam)  # 1/m^2
         self.re = re_lap  # m
         self.mode = visc_mode  # 0 particle, 1 arithmetic, 2 harmonic (stepper.VISCOSITY_MODES)
-        self.solver = make_solver("cg", TOLERANCE, max_iterations)
+        self.solver = make_solver("amg" if linear_solver == "amg" else "cg", TOLERANCE, max_iterations)
         self.max_iterations = max_iterations
         self.iterations = 0  # of the last step, all components
         self.residual = 0.0  # largest relative residual of the last step

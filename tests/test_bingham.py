@@ -249,8 +249,9 @@ def test_implicit_scheme_drops_the_viscous_time_step_limit():
 
 
 # ------------------------------------------------------------------ output and resume
-def _tiny(end_time, vtu=True):
+def _tiny(end_time, vtu=True, solver="cg"):
     raw = _slump_raw()
+    raw["solver"]["linear_solver"] = solver
     raw["fluid"][0]["max"] = [0.05, 0.08]
     raw["tank"]["max"] = [0.2, 0.1]
     raw["time"].update(end_time=end_time, output_interval=0.01)
@@ -258,11 +259,12 @@ def _tiny(end_time, vtu=True):
     return parse_case(raw, "tiny")
 
 
-def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path):
+@pytest.mark.parametrize("solver", ["cg", "amg"])
+def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path, solver):
     """HDF5 and VTU (and `mps export`) carry effective_viscosity (m^2/s); a run to T/2 resumed to T equals a run to
     T bit for bit."""
-    run_case(_tiny(0.04), tmp_path / "full", quiet=True)
-    run_case(_tiny(0.02), tmp_path / "half", quiet=True)
+    run_case(_tiny(0.04, solver=solver), tmp_path / "full", quiet=True)  # amg: the viscous solve's hierarchy too
+    run_case(_tiny(0.02, solver=solver), tmp_path / "half", quiet=True)
     assert resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)["completed"]
     with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
         assert len(a["snapshots"]) == len(b["snapshots"]) == 5
