@@ -174,7 +174,7 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
             if parts.pore_pressure is not None:  # liquefied materials (consolidation.py)
                 fields["pore_pressure"] = parts.pore_pressure
                 fields["pore_pressure_ratio"] = pore_pressure_ratio(parts.pore_pressure, parts.effective_stress0)
-            if h5.effective_viscosity:  # bingham materials (rheology.py)
+            if h5.effective_viscosity:  # yield-stress materials (rheology.py)
                 fields["effective_viscosity"] = parts.viscosity
             vtu.write(idx, t, parts.position, fields)
         manifest.update(steps=step, simulated_time=t, snapshots=h5.count, frozen_particles=int(sim.frozen.sum()))
@@ -357,7 +357,7 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no pore_pressure for the liquefied material(s); "
                                     "cannot resume")
         p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
-    if "effective_viscosity" in arr:  # bingham: recomputed from u, x before every viscous solve; restored anyway
+    if "effective_viscosity" in arr:  # yield stress: recomputed from u, x before every viscous solve; restored anyway
         p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
     ref = arr.get("neighbour_reference")
     state = {

@@ -17,8 +17,10 @@ Layout (documented in the README; fields may be added, never renamed)::
         pore_pressure     (N,) Pa      excess pore pressure u_e   } only when a material is liquefied
         pore_pressure_ratio (N,)       u_e / sigma'_v0            } (consolidation.py); 0 elsewhere
         effective_viscosity (N,) m^2/s kinematic viscosity of the step's viscous solve (the regularised
-                                       Bingham value for bingham materials, the material's elsewhere, 0 for
-                                       walls); only when a material is bingham (rheology.py)
+                                       Bingham value for yield-stress materials, the material's for other
+                                       fluids, for walls that of the fluid next to them or 0); only when a
+                                       material has a yield stress (bingham, liquefied with friction_angle;
+                                       rheology.py)
 
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
@@ -87,7 +89,7 @@ class HDF5Writer:
                 g.create_dataset("pore_pressure", data=particles.pore_pressure, **self.opts)
                 g.create_dataset("pore_pressure_ratio", data=pore_pressure_ratio(
                     particles.pore_pressure, particles.effective_stress0), **self.opts)
-            if self.effective_viscosity:  # flow-dependent (bingham) materials (rheology.py)
+            if self.effective_viscosity:  # yield-stress materials (rheology.py)
                 g.create_dataset("effective_viscosity", data=particles.viscosity, **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
