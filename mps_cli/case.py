@@ -47,6 +47,7 @@ class Rheology:
     regularization: float | None = None  # Papanastasiou exponent m, s (bingham; liquefied with phi)
     max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham; liquefied with phi)
     friction_angle: float | None = None  # phi, degrees: tau_y = max(sigma'_v0 - u_e, 0) tan(phi) (liquefied; None: no yield)
+    critical_shear_strain: float | None = None  # gamma_c: solidified (nu = max_viscosity) beyond it (liquefied with phi)
 
     @property
     def liquefied(self) -> bool:
@@ -267,10 +268,11 @@ RHEOLOGY_KEYS = {
     "max_viscosity": Key("float", DEFAULT_MAX_VISCOSITY, positive, doc="cap on nu_eff, m^2/s"),
     "friction_angle": Key("float", None, lambda v: None if 0.0 <= v < 90.0 else "must lie in [0, 90) degrees",
                           doc="phi, degrees"),
+    "critical_shear_strain": Key("float", None, positive, doc="gamma_c, accumulated shear strain of solidification"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
-LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity")  # liquefied: the Mohr-Coulomb yield stress
+LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain")  # liquefied: the Mohr-Coulomb yield stress
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
@@ -471,7 +473,7 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                  f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
     phi = r["friction_angle"]
     if phi is None:
-        for k in ("regularization", "max_viscosity"):
+        for k in ("regularization", "max_viscosity", "critical_shear_strain"):
             if k in raw:
                 ctx.fail(f"{path}.rheology.{k}", "only used with a friction_angle (the yield stress of the liquefied model)")
         return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})

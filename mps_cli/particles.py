@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import consolidation
+from . import consolidation, rheology
 from .case import Case
 from .operators import DUMMY, FLUID, WALL
 
@@ -29,12 +29,14 @@ class Particles:
     material: np.ndarray  # (N,) int32 index into the case's materials; -1 for walls
     kind: np.ndarray  # (N,) int8: 0 fluid, 1 wall, 2 dummy
     density: np.ndarray  # (N,) kg/m^3 (walls: that of the fluid they touch)
-    viscosity: np.ndarray  # (N,) kinematic viscosity m^2/s (0 for walls)
+    viscosity: np.ndarray  # (N,) kinematic viscosity m^2/s (walls: 0, or that of the fluid they touch with a yield stress)
     free_surface: np.ndarray  # (N,) bool, from the last pressure solve
     # liquefied materials only (consolidation.py), else None: excess pore pressure u_e and the initial
     # vertical effective stress sigma'_v0, (N,) Pa each, 0 outside the liquefied materials
     pore_pressure: np.ndarray | None = None
     effective_stress0: np.ndarray | None = None
+    # yield-stress materials only (rheology.py), else None: accumulated shear strain (N,), dimensionless
+    shear_strain: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -123,6 +125,7 @@ def build_particles(case: Case) -> Particles:
         free_surface=np.zeros(n, dtype=bool),
         pore_pressure=u0,
         effective_stress0=sigma0,
+        shear_strain=np.zeros(n) if rheology.active(case) else None,
     )
 
 

@@ -27,6 +27,14 @@ pressure at the end of the last step. A fully liquefied particle (u_e =
 sigma'_v0) has no strength and flows with its kinematic viscosity; a drained
 one has regained the full tan(phi) sigma'_v0.
 
+Solidification (``critical_shear_strain`` gamma_c, liquefied with a friction
+angle): each particle of a yield-stress material accumulates its shear strain
+gamma = sum over steps of gamma_dot dt (dimensionless, written to the
+snapshots as ``shear_strain``); once gamma >= gamma_c the particle is taken as
+solidified (the dilatancy of loose sand stops the flow after a limited strain,
+as in the critical-strain models of liquefied flow, e.g. Uzuoka et al. 1998)
+and keeps the capped viscosity ``max_viscosity`` from then on.
+
 As gamma_dot -> 0 the law tends to nu_p + tau_y m / rho (finite: the
 "unyielded" material creeps at a shear rate of order 1/m), so the cap only
 matters when tau_y m / rho would exceed it. Such viscosities are far beyond
@@ -157,13 +165,15 @@ def papanastasiou(gamma, nu_p, tau_over_rho, m, nu_max):
 
 
 @njit(cache=True, parallel=True)
-def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max, tau_over_rho_particle):
+def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max, tau_over_rho_particle,
+                        strain, gamma_c):
     """Per-particle kinematic viscosity (m^2/s): the regularised Bingham law for fluid particles of a material
     with model[material] == BINGHAM, `nu` (as it is) for every other particle.
 
-    Per-material arrays: model (int), nu_p (m^2/s), tau_over_rho = tau_y / rho (m^2/s^2), m (s), nu_max (m^2/s);
-    `tau_over_rho_particle` (n,), m^2/s^2: a per-particle yield stress / rho added to the material's (the
-    Mohr-Coulomb strength of a liquefied material; zeros for bingham).
+    Per-material arrays: model (int), nu_p (m^2/s), tau_over_rho = tau_y / rho (m^2/s^2), m (s), nu_max (m^2/s),
+    gamma_c (critical shear strain, inf for none); `tau_over_rho_particle` (n,), m^2/s^2: a per-particle yield
+    stress / rho added to the material's (the Mohr-Coulomb strength of a liquefied material; zeros for bingham);
+    `strain` (n,): accumulated shear strain. A particle whose strain has reached gamma_c is solidified: nu_max.
     """
     n = gamma.shape[0]
     out = nu.copy()
@@ -171,7 +181,22 @@ def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m,
         k = material[i]
         if kind[i] != FLUID or k < 0 or model[k] != BINGHAM:
             continue
-        out[i] = papanastasiou(gamma[i], nu_p[k], tau_over_rho[k] + tau_over_rho_particle[i], m[k], nu_max[k])
+        if strain[i] >= gamma_c[k]:
+            out[i] = nu_max[k]
+        else:
+            out[i] = papanastasiou(gamma[i], nu_p[k], tau_over_rho[k] + tau_over_rho_particle[i], m[k], nu_max[k])
+    return out
+
+
+@njit(cache=True, parallel=True)
+def accumulate_strain(strain, gamma, material, kind, model, dt):
+    """strain_i + gamma_dot_i dt for fluid particles of yield-stress materials (the accumulated shear strain,
+    dimensionless, integrated with the shear rate of the step's viscosity); others unchanged."""
+    out = strain.copy()
+    for i in prange(strain.shape[0]):
+        k = material[i]
+        if kind[i] == FLUID and k >= 0 and model[k] == BINGHAM:
+            out[i] = strain[i] + gamma[i] * dt
     return out
 
 
@@ -229,6 +254,8 @@ class Rheology:
         self.rho = np.array([m.density for m in mats])  # kg/m^3
         self.m = np.array([x.regularization or 0.0 for x in r])  # s
         self.nu_max = np.array([x.max_viscosity or np.inf for x in r])  # m^2/s
+        # critical shear strain of solidification (liquefied with a friction angle), inf for none
+        self.gamma_c = np.array([x.critical_shear_strain or np.inf for x in r])
         self.gamma = None  # shear rate (1/s) of the last call, for diagnostics
 
     def yield_stress(self, material, kind, pore_pressure, stress0) -> np.ndarray:
@@ -242,7 +269,7 @@ class Rheology:
         return np.maximum(stress0 - pore_pressure, 0.0) * tan_phi
 
     def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index, pore_pressure=None,
-                  stress0=None) -> np.ndarray:
+                  stress0=None, strain=None) -> np.ndarray:
         """New per-particle kinematic viscosity (m^2/s) from the velocity `vel` at `pos` (neighbour list (start,
         index) at the gradient radius or beyond, (lap_start, lap_index) at the Laplacian radius or beyond):
         the Bingham law for bingham particles and for liquefied ones with a friction angle (yield stress from
@@ -251,6 +278,12 @@ class Rheology:
         self.gamma = shear_rate(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
         tau_p = self.yield_stress(material, kind, pore_pressure, stress0)
         k = np.maximum(material, 0)
+        if strain is None:
+            strain = np.zeros(material.shape[0])
         nu = effective_viscosity(self.gamma, material, kind, nu, self.model, self.nu_p, self.tau_over_rho,
-                                 self.m, self.nu_max, tau_p / self.rho[k])
+                                 self.m, self.nu_max, tau_p / self.rho[k], strain, self.gamma_c)
         return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)
+
+    def strain(self, strain, material, kind, dt) -> np.ndarray:
+        """Accumulated shear strain after a step of dt (s), with the shear rate of the last :meth:`viscosity`."""
+        return accumulate_strain(strain, self.gamma, material, kind, self.model, dt)

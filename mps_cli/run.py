@@ -176,6 +176,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
                 fields["pore_pressure_ratio"] = pore_pressure_ratio(parts.pore_pressure, parts.effective_stress0)
             if h5.effective_viscosity:  # yield-stress materials (rheology.py)
                 fields["effective_viscosity"] = parts.viscosity
+            if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
+                fields["shear_strain"] = parts.shear_strain
             vtu.write(idx, t, parts.position, fields)
         manifest.update(steps=step, simulated_time=t, snapshots=h5.count, frozen_particles=int(sim.frozen.sum()))
         timers_out["output"] += time.perf_counter() - t0
@@ -359,6 +361,11 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
         p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
     if "effective_viscosity" in arr:  # yield stress: recomputed from u, x before every viscous solve; restored anyway
         p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
+    if p.shear_strain is not None:  # yield-stress materials: the accumulated strain is state (solidification)
+        if "shear_strain" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no shear_strain for the yield-stress material(s); "
+                                    "cannot resume")
+        p.shear_strain = np.ascontiguousarray(arr["shear_strain"], dtype=np.float64)
     ref = arr.get("neighbour_reference")
     state = {
         "time": t_last, "step": int(attrs["step"]), "dt": float(attrs.get("dt", case.time.step)),

@@ -213,8 +213,11 @@ class Stepper:
         # 2-3. viscosity and gravity, prediction (paper eq. 2; implicit: viscous.py)
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
+            if p.shear_strain is None:  # particles not from build_particles
+                p.shear_strain = np.zeros(p.n)
             p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
-                                                  start, index, p.pore_pressure, p.effective_stress0)
+                                                  start, index, p.pore_pressure, p.effective_stress0, p.shear_strain)
+            p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
         if self.viscous is None:
             acc = op.viscous_acceleration(
                 p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,

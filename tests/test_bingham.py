@@ -86,10 +86,11 @@ def test_papanastasiou_limits():
     material, kind = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8)
     model = np.array([rheo.BINGHAM])
     nu0 = np.full(n, -1.0)
+    NO_STRAIN, NO_GAMMA_C = np.zeros(n), np.array([np.inf])  # no solidification
 
     def nu(tau_over_rho, nu_p=0.01, m=100.0, cap=np.inf):
         return rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([nu_p]), np.array([tau_over_rho]),
-                                        np.array([m]), np.array([cap]), np.zeros(n))
+                                        np.array([m]), np.array([cap]), np.zeros(n), NO_STRAIN, NO_GAMMA_C)
 
     assert np.array_equal(nu(0.0), np.full(n, 0.01))
     v = nu(0.05)
@@ -103,13 +104,19 @@ def test_papanastasiou_limits():
     # walls (kind != 0) and other materials keep the viscosity they had
     kind[0], material[1] = 1, -1
     other = rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([0.01]), np.array([0.05]),
-                                     np.array([100.0]), np.array([np.inf]), np.zeros(n))
+                                     np.array([100.0]), np.array([np.inf]), np.zeros(n), NO_STRAIN, NO_GAMMA_C)
     assert other[0] == -1.0 and other[1] == -1.0
     # a per-particle yield stress (liquefied) adds to the material's
     per = rheo.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
                                    np.array([0.01]), np.array([0.0]), np.array([100.0]), np.array([np.inf]),
-                                   np.full(n, 0.05))
+                                   np.full(n, 0.05), NO_STRAIN, NO_GAMMA_C)
     assert np.array_equal(per, v)
+    # a particle whose accumulated strain has reached the critical strain is solid: the cap, whatever its rate
+    strain = np.where(np.arange(n) % 2 == 0, 0.5, 0.1)
+    solid = rheo.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
+                                     np.array([0.01]), np.array([0.05]), np.array([100.0]), np.array([7.0]),
+                                     np.zeros(n), strain, np.array([0.3]))
+    assert np.array_equal(solid, np.where(strain >= 0.3, 7.0, np.minimum(v, 7.0)))
 
 
 # ------------------------------------------------------------------ implicit viscous solve
@@ -206,6 +213,12 @@ def _slump_raw(**rheology):
     ({"model": "liquefied", "consolidation_coefficient": 1e-3, "friction_angle": 90.0},
      "rheology.friction_angle: must lie in [0, 90) degrees"),
     ({"model": "bingham", "yield_stres": 10.0}, "did you mean 'yield_stress'"),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "critical_shear_strain": 0.5},
+     "rheology.critical_shear_strain: only used with a friction_angle"),
+    ({"model": "liquefied", "consolidation_coefficient": 1e-3, "friction_angle": 30.0, "critical_shear_strain": 0.0},
+     "rheology.critical_shear_strain: must be > 0"),
+    ({"model": "bingham", "yield_stress": 10.0, "critical_shear_strain": 0.5},
+     "rheology.critical_shear_strain: only used with model = \"liquefied\" (model is 'bingham')"),
 ])
 def test_bingham_keys_are_validated(rheology, message):
     inline = "{" + ", ".join(f"{k} = {v!r}".replace("'", '"') for k, v in rheology.items()) + "}"
@@ -269,16 +282,19 @@ def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path, sol
     with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
         assert len(a["snapshots"]) == len(b["snapshots"]) == 5
         for name in a["snapshots"]:
-            for k in ("position", "velocity", "effective_viscosity"):
+            for k in ("position", "velocity", "effective_viscosity", "shear_strain"):
                 assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
         nu = a["snapshots/000004/effective_viscosity"][()]
         kind = a["particles/kind"][()]
+        strain = a["snapshots/000004/shear_strain"][()]
     fluid = kind == 0
     assert np.all(nu[fluid] >= 0.005) and np.all(nu[fluid] <= 0.005 + 50.0)  # nu_p .. nu_p + tau_y m / rho
     assert np.all((nu[~fluid] == 0.0) | ((nu[~fluid] >= 0.005) & (nu[~fluid] <= 0.005 + 50.0)))  # walls: the fluid's
     assert np.any(nu[~fluid] > 0.0)
+    assert np.all(strain[~fluid] == 0.0) and np.all(strain[fluid] >= 0.0) and strain.max() > 0.0
     mesh = meshio.read(tmp_path / "full" / "vtu" / "bingham_slump_000004.vtu")
     assert np.array_equal(mesh.point_data["effective_viscosity"], nu)
+    assert np.array_equal(mesh.point_data["shear_strain"], strain)
     from mps_cli.export import export_vtu
 
     export_vtu(tmp_path / "full", tmp_path / "exported")  # `mps export` writes it too
@@ -359,12 +375,12 @@ def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path):
 
 
 # ------------------------------------------------------------------ liquefied: Mohr-Coulomb yield from effective stress
-def _sand_block(ratio, cv=1e-6, phi=30.0, end_time=0.6):
+def _sand_block(ratio, cv=1e-6, phi=30.0, end_time=0.6, **extra):
     """A 0.1 m x 0.1 m liquefied sand block (1900 kg/m^3, nu = 1e-2 m^2/s) against the wall, phi = 30 degrees."""
     raw = {"case": {"name": "sand_block"}, "particles": {"spacing": L0}, "physics": {"gravity": [0.0, -9.81]},
            "materials": {"sand": {"density": 1900.0, "kinematic_viscosity": 1e-2, "rheology": {
                "model": "liquefied", "consolidation_coefficient": cv, "initial_pore_pressure_ratio": ratio,
-               "friction_angle": phi}}},
+               "friction_angle": phi, **extra}}},
            "fluid": [{"material": "sand", "min": [0.0, 0.0], "max": [0.1, 0.1]}],
            "tank": {"min": [0.0, 0.0], "max": [0.4, 0.15]},
            "time": {"end_time": end_time, "step": 2e-3, "adaptive": True, "output_interval": end_time},
@@ -417,3 +433,51 @@ def test_consolidated_sand_holds_a_steeper_slope_than_liquefied_sand():
     print(f"\nsand block after 0.6 s: consolidated front {out[0.0][0]:.3f} m, top {out[0.0][1]:.3f} m; "
           f"liquefied front {out[1.0][0]:.3f} m, top {out[1.0][1]:.3f} m")
     assert out[0.0][0] < out[1.0][0] - 2 * L0 and out[0.0][1] > out[1.0][1] + L0
+
+
+# ------------------------------------------------------------------ liquefied: solidification at a critical strain
+def test_shear_strain_accumulates_the_shear_rate_and_solidifies_at_the_critical_strain():
+    """Simple shear u = (s y, 0) on the initial lattice: the interior's shear rate is s (exact, see above), so after
+    k steps of dt its strain is k s dt to round-off; particles reach gamma_c = 0.05 after 5 steps of s dt = 0.01 and
+    from then on keep max_viscosity, whatever their shear rate."""
+    case = _sand_block(1.0, critical_shear_strain=0.05)
+    assert case.materials[0].rheology.critical_shear_strain == 0.05
+    assert parse_case(case_to_dict(case), "again") == case
+    p = build_particles(case)
+    assert p.shear_strain is not None and np.all(p.shear_strain == 0.0)
+    c = Constants.from_case(case)
+    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    fluid = p.kind == 0
+    x = p.position
+    interior = fluid & (x[:, 0] > 3 * L0) & (x[:, 0] < 0.1 - 3 * L0) & (x[:, 1] > 3 * L0) & (x[:, 1] < 0.1 - 3 * L0)
+    s_rate, dt = 2.0, 0.005  # 1/s, s: s dt = 0.01 per step
+    vel = np.zeros_like(x)
+    vel[fluid, 0] = s_rate * x[fluid, 1]
+    start, index = neighbor_list(x, c.re_lap)
+    strain = p.shear_strain
+    for k in range(1, 8):
+        nu = rh.viscosity(x, vel, p.kind, p.material, p.viscosity, start, index, start, index,
+                          p.pore_pressure, p.effective_stress0, strain)
+        solid = nu[interior] == 1000.0
+        assert solid.all() == (k > 5) and (solid.any() == solid.all())  # solid from the step after gamma_c is reached
+        strain = rh.strain(strain, p.material, p.kind, dt)
+        assert np.allclose(strain[interior], k * s_rate * dt, rtol=1e-9)
+    assert np.all(strain[~fluid] == 0.0)
+
+
+def test_solidification_stops_liquefied_sand_earlier():
+    """The fully liquefied block of the test above released with and without a critical strain: with gamma_c = 1
+    the sand that has sheared that much solidifies, so the block spreads less (measured front after 0.6 s: 0.200 m
+    without, 0.129 m with; median strain without 1.9)."""
+    fronts = {}
+    for gamma_c in (None, 1.0):
+        case = _sand_block(1.0, **({} if gamma_c is None else {"critical_shear_strain": gamma_c}))
+        p = build_particles(case)
+        Simulation(case, p).run()
+        f = p.kind == 0
+        fronts[gamma_c] = p.position[f, 0].max()
+        if gamma_c is not None:
+            solid = p.shear_strain[f] >= gamma_c
+            assert solid.any() and not solid.all()  # some sand solidified, not all of it
+    print(f"\nliquefied block after 0.6 s: front {fronts[None]:.3f} m without, {fronts[1.0]:.3f} m with gamma_c = 1")
+    assert fronts[1.0] < fronts[None] - 2 * L0

@@ -21,6 +21,8 @@ Layout (documented in the README; fields may be added, never renamed)::
                                        fluids, for walls that of the fluid next to them or 0); only when a
                                        material has a yield stress (bingham, liquefied with friction_angle;
                                        rheology.py)
+        shear_strain      (N,)         accumulated shear strain sum gamma_dot dt (solidification at
+                                       critical_shear_strain); same condition as effective_viscosity
 
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
@@ -91,6 +93,8 @@ class HDF5Writer:
                     particles.pore_pressure, particles.effective_stress0), **self.opts)
             if self.effective_viscosity:  # yield-stress materials (rheology.py)
                 g.create_dataset("effective_viscosity", data=particles.viscosity, **self.opts)
+            if particles.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
+                g.create_dataset("shear_strain", data=particles.shear_strain, **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name
