@@ -34,20 +34,20 @@ def _spmv(indptr, cols, vals, x, out):
         out[i] = s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _dot(a, b):
     s = 0.0
-    for i in prange(a.shape[0]):
+    for i in range(a.shape[0]):
         s += a[i] * b[i]
     return s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     """x += alpha p; r -= alpha A p; z = M^-1 r; returns (r.z, r.r)."""
     rz = 0.0
     rr = 0.0
-    for i in prange(x.shape[0]):
+    for i in range(x.shape[0]):
         x[i] += alpha * p[i]
         r[i] -= alpha * ap[i]
         z[i] = r[i] * inv_diag[i]
@@ -56,9 +56,9 @@ def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     return rz, rr
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _update_p(p, z, beta):
-    for i in prange(p.shape[0]):
+    for i in range(p.shape[0]):
         p[i] = z[i] + beta * p[i]
 
 
@@ -148,10 +148,10 @@ class JacobiCG(LinearSolver):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _jacobi_from_zero(inv_d, omega, b, x):
     """x = omega D^-1 b: one Jacobi sweep from x = 0."""
-    for i in prange(b.shape[0]):
+    for i in range(b.shape[0]):
         x[i] = omega * inv_d[i] * b[i]
 
 
@@ -186,6 +186,13 @@ def _spmv_add(ptr, idx, val, x, y, out):
 
 
 @njit(cache=True)
+def _copy(src, dst):
+    """dst[:] = src, as a loop (a slice assignment drags numba's broadcast-error formatting into the cycle)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(cache=True)
 def _level(ptr, po, idx, val, no, n, l):
     """CSR arrays of level l from the flat hierarchy (row pointers are local to the level)."""
     return ptr[po[l]: po[l] + n[l] + 1], idx[no[l]: no[l + 1]], val[no[l]: no[l + 1]]
@@ -212,7 +219,7 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     a valid preconditioner for conjugate gradients.
     """
     nl = n.shape[0]
-    bv[vo[0]: vo[0] + n[0]] = b0
+    _copy(b0, bv[vo[0]: vo[0] + n[0]])
     for l in range(nl - 1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
@@ -223,7 +230,7 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
         _jacobi_from_zero(d, omega[l], b, x)
         for _ in range(sweeps - 1):
             _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            x[:] = y
+            _copy(y, x)
         _residual(ap, ai, av, b, x, r)
         rp, ri, rw = _level(r_ptr, r_po, r_idx, r_val, r_no, n[1:], l)
         _spmv(rp, ri, rw, r, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])
@@ -243,11 +250,11 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
         ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
         _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
-        x[:] = y
+        _copy(y, x)
         for _ in range(sweeps):
             _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            x[:] = y
-    z0[:] = xv[vo[0]: vo[0] + n[0]]
+            _copy(y, x)
+    _copy(xv[vo[0]: vo[0] + n[0]], z0)
 
 
 @njit(cache=True)
@@ -285,7 +292,7 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
                 coarse_inv, sweeps, bv, xv, yv, rv, r, z)
         rz_new = _dot(r, z)
         if it == 0:
-            p[:] = z
+            _copy(z, p)
         else:
             _update_p(p, z, rz_new / rz)
         rz = rz_new
@@ -297,11 +304,11 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     return x, it, res
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _axpy_pair(x, r, p, ap, alpha):
     """x += alpha p; r -= alpha A p; returns r.r."""
     rr = 0.0
-    for i in prange(x.shape[0]):
+    for i in range(x.shape[0]):
         x[i] += alpha * p[i]
         r[i] -= alpha * ap[i]
         rr += r[i] * r[i]
