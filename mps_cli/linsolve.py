@@ -24,17 +24,28 @@ import scipy.sparse.linalg as spla
 from numba import njit, prange
 
 
+# Internal kernels (called from numba code only) carry no Python or C wrappers: each wrapper is
+# compiled too, and the cold-cache compile time of the solvers is what `mps run` waits for first.
+_INTERNAL = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+
+
 @njit(cache=True, parallel=True)
-def _spmv(indptr, cols, vals, x, out):
-    n = indptr.shape[0] - 1
-    for i in prange(n):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += vals[k] * x[cols[k]]
+def _csr_axpy(ptr, idx, val, sign, x, y, out):
+    """out = y + sign A x for sign = 1 or -1 (out may be y): every SpMV of the solvers.
+
+    sign * a * x is exactly -(a * x) for sign = -1, so ``y - A x`` comes out as
+    the plain ``s -= a * x`` loop would give it, bit for bit. The one parallel
+    kernel of the solvers: each parallel kernel costs about half a second of
+    compilation, and the vector operations are cheaper than a parallel launch.
+    """
+    for i in prange(out.shape[0]):
+        s = y[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s += sign * val[k] * x[idx[k]]
         out[i] = s
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _dot(a, b):
     s = 0.0
     for i in range(a.shape[0]):
@@ -42,7 +53,7 @@ def _dot(a, b):
     return s
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     """x += alpha p; r -= alpha A p; z = M^-1 r; returns (r.z, r.r)."""
     rz = 0.0
@@ -56,7 +67,7 @@ def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     return rz, rr
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _update_p(p, z, beta):
     for i in range(p.shape[0]):
         p[i] = z[i] + beta * p[i]
@@ -77,8 +88,9 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
     bnorm = math.sqrt(_dot(b, b))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
+    zero = np.zeros(n)
     r = np.empty(n)
-    _spmv(indptr, cols, vals, x, r)
+    _csr_axpy(indptr, cols, vals, 1.0, x, zero, r)
     for i in range(n):
         r[i] = b[i] - r[i]
     z = r * inv_diag
@@ -88,7 +100,7 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
     res = math.sqrt(_dot(r, r)) / bnorm
     it = 0
     while res > tol and it < maxiter:
-        _spmv(indptr, cols, vals, p, ap)
+        _csr_axpy(indptr, cols, vals, 1.0, p, zero, ap)
         alpha = rz / _dot(p, ap)
         rz_new, rr = _update_xr(x, r, z, p, ap, alpha, inv_diag)
         _update_p(p, z, rz_new / rz)
@@ -141,64 +153,42 @@ class JacobiCG(LinearSolver):
 
 # ---------------------------------------------------------------------------
 # Algebraic multigrid: pyamg builds the smoothed-aggregation hierarchy (setup);
-# the V-cycle and the conjugate-gradient loop run in numba (parallel), with a
-# weighted-Jacobi smoother so every sweep is a parallel SpMV. pyamg's own
+# the V-cycle and the conjugate-gradient loop run in numba, with a
+# weighted-Jacobi smoother so every sweep is a parallel SpMV (_csr_axpy). pyamg's own
 # cycle is serial Gauss-Seidel driven from Python, about 1.5 ms per cycle at
 # 8k unknowns; this one is several times cheaper (see README, Performance).
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _jacobi_from_zero(inv_d, omega, b, x):
     """x = omega D^-1 b: one Jacobi sweep from x = 0."""
     for i in range(b.shape[0]):
         x[i] = omega * inv_d[i] * b[i]
 
 
-@njit(cache=True, parallel=True)
-def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, y):
-    """y = x + omega D^-1 (b - A x)."""
-    for i in prange(b.shape[0]):
-        s = b[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s -= val[k] * x[idx[k]]
-        y[i] = x[i] + omega * inv_d[i] * s
+@njit(**_INTERNAL)
+def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, r):
+    """x <- x + omega D^-1 (b - A x), with r = b - A x as scratch."""
+    _csr_axpy(ptr, idx, val, -1.0, x, b, r)
+    for i in range(x.shape[0]):
+        x[i] = x[i] + omega * inv_d[i] * r[i]
 
 
-@njit(cache=True, parallel=True)
-def _residual(ptr, idx, val, b, x, r):
-    """r = b - A x."""
-    for i in prange(b.shape[0]):
-        s = b[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s -= val[k] * x[idx[k]]
-        r[i] = s
-
-
-@njit(cache=True, parallel=True)
-def _spmv_add(ptr, idx, val, x, y, out):
-    """out = y + M x (prolongation and correction)."""
-    for i in prange(out.shape[0]):
-        s = y[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s += val[k] * x[idx[k]]
-        out[i] = s
-
-
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _copy(src, dst):
     """dst[:] = src, as a loop (a slice assignment drags numba's broadcast-error formatting into the cycle)."""
     for i in range(dst.shape[0]):
         dst[i] = src[i]
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _level(ptr, po, idx, val, no, n, l):
     """CSR arrays of level l from the flat hierarchy (row pointers are local to the level)."""
     return ptr[po[l]: po[l] + n[l] + 1], idx[no[l]: no[l + 1]], val[no[l]: no[l + 1]]
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n):
     """The matrix of level l: the current fine matrix at l = 0, else the setup's coarse level."""
     if l == 0:
@@ -206,34 +196,33 @@ def _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n):
     return _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             a_ptr, a_po, a_idx, a_val, a_no,
             p_ptr, p_po, p_idx, p_val, p_no,
             r_ptr, r_po, r_idx, r_val, r_no,
-            coarse_inv, sweeps, bv, xv, yv, rv, b0, z0):
+            coarse_inv, sweeps, bv, xv, rv, zero, b0, z0):
     """z0 = M^-1 b0 by one V-cycle: `sweeps` Jacobi sweeps down and up, exact coarsest solve.
 
     Level 0 is the current matrix (f_*); the coarser levels come from the last
     setup. With equal pre- and post-smoothing the cycle is symmetric, so it is
-    a valid preconditioner for conjugate gradients.
+    a valid preconditioner for conjugate gradients. `zero` holds zeros (at
+    least n[1] of them).
     """
     nl = n.shape[0]
     _copy(b0, bv[vo[0]: vo[0] + n[0]])
     for l in range(nl - 1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
-        y = yv[vo[l]: vo[l] + n[l]]
         r = rv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
         ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         _jacobi_from_zero(d, omega[l], b, x)
         for _ in range(sweeps - 1):
-            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            _copy(y, x)
-        _residual(ap, ai, av, b, x, r)
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, r)
+        _csr_axpy(ap, ai, av, -1.0, x, b, r)  # residual
         rp, ri, rw = _level(r_ptr, r_po, r_idx, r_val, r_no, n[1:], l)
-        _spmv(rp, ri, rw, r, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])
+        _csr_axpy(rp, ri, rw, 1.0, r, zero, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])  # restriction
     lc = nl - 1
     bc = bv[vo[lc]: vo[lc] + n[lc]]
     xc = xv[vo[lc]: vo[lc] + n[lc]]
@@ -245,15 +234,13 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     for l in range(nl - 2, -1, -1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
-        y = yv[vo[l]: vo[l] + n[l]]
+        r = rv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
         ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
-        _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
-        _copy(y, x)
+        _csr_axpy(pp, pi, pw, 1.0, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, x)  # prolongation and correction
         for _ in range(sweeps):
-            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            _copy(y, x)
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, r)
     _copy(xv[vo[0]: vo[0] + n[0]], z0)
 
 
@@ -272,14 +259,14 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     total = vo[-1]
     bv = np.zeros(total)
     xv = np.zeros(total)
-    yv = np.zeros(total)
     rv = np.zeros(total)
+    zero = np.zeros(m)
     bnorm = math.sqrt(_dot(b, b))
     if bnorm == 0.0:
         return np.zeros(m), 0, 0.0
     x = x0.copy()
     r = np.empty(m)
-    _residual(f_ptr, f_idx, f_val, b, x, r)
+    _csr_axpy(f_ptr, f_idx, f_val, -1.0, x, b, r)
     res = math.sqrt(_dot(r, r)) / bnorm
     z = np.empty(m)
     p = np.empty(m)
@@ -289,14 +276,14 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     while res > tol and it < maxiter:
         _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d, a_ptr, a_po, a_idx, a_val, a_no,
                 p_ptr, p_po, p_idx, p_val, p_no, r_ptr, r_po, r_idx, r_val, r_no,
-                coarse_inv, sweeps, bv, xv, yv, rv, r, z)
+                coarse_inv, sweeps, bv, xv, rv, zero, r, z)
         rz_new = _dot(r, z)
         if it == 0:
             _copy(z, p)
         else:
             _update_p(p, z, rz_new / rz)
         rz = rz_new
-        _spmv(f_ptr, f_idx, f_val, p, ap)
+        _csr_axpy(f_ptr, f_idx, f_val, 1.0, p, zero, ap)
         alpha = rz / _dot(p, ap)
         rr = _axpy_pair(x, r, p, ap, alpha)
         res = math.sqrt(rr) / bnorm
@@ -304,7 +291,7 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     return x, it, res
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _axpy_pair(x, r, p, ap, alpha):
     """x += alpha p; r -= alpha A p; returns r.r."""
     rr = 0.0
