@@ -16,13 +16,25 @@ Iterative solvers start from the previous pressure (warm start) and stop at
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import glob
 import math
+import os
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
+
+# The solvers launch some 60 short parallel regions per time step (5 per AMG iteration). With
+# libgomp's default wait policy the idle worker thread spins between regions; on a machine whose
+# cores are shared with other processes that spinning costs 10-20x in wall time (dam break 7k,
+# 2 threads, loaded 2-core machine: 60-270 ms per step against 11-16 ms passive, 16 ms on one
+# thread). Passive workers sleep instead. Read by libgomp when numba first starts its threads,
+# so it must be set before the first parallel kernel runs; an explicit setting is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 # Internal kernels (called from numba code only) carry no Python or C wrappers: each wrapper is
 # compiled too, and the cold-cache compile time of the solvers is what `mps run` waits for first.
@@ -341,6 +353,48 @@ def _jacobi_weight(A, inv_d, power_iterations=12):
     return 4.0 / (3.0 * max(min(rho, gershgorin), 1e-12))
 
 
+def _openblas_threads():
+    """(get, set) of the thread count of numpy's bundled OpenBLAS, or None where it is not found."""
+    libdir = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(np.__file__))), "numpy.libs")
+    for path in sorted(glob.glob(os.path.join(libdir, "*openblas*.so*"))):
+        try:
+            lib = ctypes.CDLL(path)  # already loaded by numpy: the same handle
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    return get, put
+    return None
+
+
+_BLAS_THREADS = _openblas_threads()
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """numpy's OpenBLAS on one thread inside the block (where its thread count can be set).
+
+    The coarsest-level inverse (about 220 x 220) takes 1.6 ms on one thread
+    but 100-250 ms with OpenBLAS's threads on a loaded 2-core machine, and the
+    threads spin on after the call, taking a core from the numba kernels.
+    One thread also makes the inverse, and with it the solve, independent of
+    the machine's core count (threaded and serial LAPACK differ in the last bits).
+    """
+    if _BLAS_THREADS is None:
+        yield
+        return
+    get, put = _BLAS_THREADS
+    before = get()
+    put(1)
+    try:
+        yield
+    finally:
+        put(before)
+
+
 class AMGCG(LinearSolver):
     """CG preconditioned by a smoothed-aggregation V-cycle (setup: pyamg; cycle and CG: numba).
 
@@ -392,10 +446,11 @@ class AMGCG(LinearSolver):
         Ps = [lv.P.tocsr() for lv in ml.levels[:-1]]
         Rs = [lv.R.tocsr() for lv in ml.levels[:-1]]
         coarse = mats[-1].toarray()
-        try:
-            coarse_inv = np.linalg.inv(coarse)
-        except np.linalg.LinAlgError:
-            coarse_inv = np.linalg.pinv(coarse)
+        with _one_blas_thread():
+            try:
+                coarse_inv = np.linalg.inv(coarse)
+            except np.linalg.LinAlgError:
+                coarse_inv = np.linalg.pinv(coarse)
         self._h = (n, vo, omega, inv_d, *_flatten([None] + mats[1:], n), *_flatten(Ps, n[:-1]),
                    *_flatten(Rs, n[1:]), np.ascontiguousarray(coarse_inv))
         self._shape = A.shape
