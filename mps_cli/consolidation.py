@@ -56,6 +56,7 @@ import scipy.sparse as sp
 from numba import njit, prange
 
 from .case import PORE_WATER_DENSITY, Case
+from .jit import PRANGE
 from .linsolve import make_solver
 from .operators import FLUID, distance2, weight
 
@@ -108,7 +109,7 @@ def pore_pressure_ratio(u: np.ndarray, sigma0: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ kernels
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _drained(pos, material, kind, liquefied, surface, start, index, r_drain):
     """Per particle: 1 for a drained liquefied particle (free surface, or another material's fluid within r_drain),
     0 for an undrained one, -1 for every other particle."""
@@ -129,7 +130,7 @@ def _drained(pos, material, kind, liquefied, surface, start, index, r_drain):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _count_rows(pos, material, rows, row_of, start, index, re, nnz):
     """nnz[r + 1] = 1 + undrained same-material neighbours within re of the r-th unknown."""
     for r in prange(rows.shape[0]):
@@ -142,7 +143,7 @@ def _count_rows(pos, material, rows, row_of, start, index, re, nnz):
         nnz[r + 1] = c
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _fill_rows(pos, material, kind, rows, row_of, start, index, re, coef, indptr, cols, vals):
     """Row r: 1 + sum_j coef_i w_ij on the diagonal, -coef_i w_ij for undrained j (coef_i = dt c_v 2d/(n0 lambda))."""
     for r in prange(rows.shape[0]):

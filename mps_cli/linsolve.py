@@ -27,6 +27,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
+from .jit import PRANGE
+
 
 # The solvers launch some 60 short parallel regions per time step (5 per AMG iteration). With
 # libgomp's default wait policy the idle worker thread spins between regions; on a machine whose
@@ -41,7 +43,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 _INTERNAL = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _csr_axpy(ptr, idx, val, sign, x, y, out):
     """out = y + sign A x for sign = 1 or -1 (out may be y): every SpMV of the solvers.
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .jit import PRANGE
+
 
 # cells of radius/2, 5^d of them searched: 25/4 = 6.25 radius^2 of candidates in 2D instead of 9
 CELLS_PER_RADIUS = 2
@@ -59,7 +61,7 @@ def _bin_particles(cc, ncell):
     return count, order
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _scan(pos, cc, cell_start, order, ncell, reach, r2_big, r2_small, buf, cnt, buf_s, cnt_s):
     """One pass over the (2 reach + 1)^d cells around each particle: neighbours within the big radius into
     buf[i, :], those within the small radius also into buf_s[i, :]; counts into cnt, cnt_s

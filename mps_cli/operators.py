@@ -23,6 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .jit import PRANGE
+
 FLUID, WALL, DUMMY = 0, 1, 2
 # gradient correction only where M_i is well conditioned: smallest eigenvalue at least this (1 on a full lattice)
 CORRECTION_MIN_EIGEN = 0.5
@@ -64,7 +66,7 @@ def lattice_constants(re: float, l0: float, dim: int) -> tuple[float, float, int
     return n0, lam, int(np.count_nonzero(w > 1e-9))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def number_density(pos, start, index, re):
     """n_i = sum_j w(|r_ij|) for every particle (Koshizuka & Oka 1996, eq. 5)."""
     n = pos.shape[0]
@@ -105,7 +107,7 @@ def _pair_viscosity(nu_i, nu_j, rho_i, rho_j, mode):
     return 2.0 * mu_i * mu_j / (mu_i + mu_j) / rho_i
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mode):
     """a_i = <nu lap u>_i = (2d / (n0 lambda)) sum_j nu_ij (u_j - u_i) w_ij (m/s^2).
 
@@ -135,7 +137,7 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def divergence(pos, vel, kind, start, index, re, n0):
     """<div u>_i = (d/n0) sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (1/s), fluid and wall particles."""
     n, dim = pos.shape
@@ -180,7 +182,7 @@ def local_minimum(pos, pressure, kind, start, index, re):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
     """Inverse of M_i = (d/n0) sum_j w_ij r_ij (x) r_ij / |r_ij|^2 for fluid particles (dim x dim per particle).
 
@@ -239,7 +241,7 @@ def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, minv):
     """a_i = -(1/rho) <grad P>_i (m/s^2) for fluid particles.
 
@@ -284,7 +286,7 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def collision_velocity_change(pos, vel, kind, rho, start, index, distance, restitution):
     """Velocity change (m/s) from pairwise collisions of particles closer than `distance`.
 
@@ -349,7 +351,7 @@ def wall_density(pos, kind, rho, start, index, re):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def scalar_laplacian(pos, phi, start, index, re, n0, lam):
     """<lap phi>_i = (2d/(n0 lambda)) sum_j (phi_j - phi_i) w_ij (for tests and diagnostics)."""
     n, dim = pos.shape
@@ -365,7 +367,7 @@ def scalar_laplacian(pos, phi, start, index, re, n0, lam):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def scalar_gradient(pos, phi, start, index, re, n0):
     """<grad phi>_i = (d/n0) sum_j (phi_j - phi_i) r_ij w_ij / |r_ij|^2 (for tests and diagnostics)."""
     n, dim = pos.shape

@@ -37,6 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
+from .jit import PRANGE
 from .operators import DUMMY, distance2, weight
 
 
@@ -73,7 +74,7 @@ def source_term(kind, n_star, div_u, n0, dt, gamma, mixed):
     return b
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _count_row(pos, kind, dirichlet, start, index, re, n_rows, nnz):
     for i in prange(n_rows):
         c = 1
@@ -88,7 +89,7 @@ def _count_row(pos, kind, dirichlet, start, index, re, n_rows, nnz):
         nnz[i + 1] = c
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pairwise, n_rows, indptr, cols, vals):
     for i in prange(n_rows):
         k = indptr[i]
