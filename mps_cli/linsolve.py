@@ -49,7 +49,7 @@ def _csr_axpy(ptr, idx, val, sign, x, y, out):
 
     sign * a * x is exactly -(a * x) for sign = -1, so ``y - A x`` comes out as
     the plain ``s -= a * x`` loop would give it, bit for bit. The one parallel
-    kernel of the solvers: each parallel kernel costs about half a second of
+    kernel of the AMG solver: each parallel kernel costs about half a second of
     compilation, and the vector operations are cheaper than a parallel launch.
     """
     for i in prange(out.shape[0]):
@@ -67,12 +67,23 @@ def _dot(a, b):
     return s
 
 
-@njit(**_INTERNAL)
+# The Jacobi-CG keeps its parallel reductions (the AMG solver's are serial): a prange sum rounds
+# by the thread count, and the runs validated with `cg` (hydrostatic.toml, dam break) are those of
+# the parallel sums, so they stay as they were; cg is compiled only where a case uses it.
+@njit(cache=True, parallel=PRANGE)
+def _dot_parallel(a, b):
+    s = 0.0
+    for i in prange(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True, parallel=PRANGE)
 def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     """x += alpha p; r -= alpha A p; z = M^-1 r; returns (r.z, r.r)."""
     rz = 0.0
     rr = 0.0
-    for i in range(x.shape[0]):
+    for i in prange(x.shape[0]):
         x[i] += alpha * p[i]
         r[i] -= alpha * ap[i]
         z[i] = r[i] * inv_diag[i]
@@ -99,7 +110,7 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
             if cols[k] == i:
                 dd = vals[k]
         inv_diag[i] = 1.0 / dd if dd != 0.0 else 1.0
-    bnorm = math.sqrt(_dot(b, b))
+    bnorm = math.sqrt(_dot_parallel(b, b))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
     zero = np.zeros(n)
@@ -109,13 +120,13 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
         r[i] = b[i] - r[i]
     z = r * inv_diag
     p = z.copy()
-    rz = _dot(r, z)
+    rz = _dot_parallel(r, z)
     ap = np.empty(n)
-    res = math.sqrt(_dot(r, r)) / bnorm
+    res = math.sqrt(_dot_parallel(r, r)) / bnorm
     it = 0
     while res > tol and it < maxiter:
         _csr_axpy(indptr, cols, vals, 1.0, p, zero, ap)
-        alpha = rz / _dot(p, ap)
+        alpha = rz / _dot_parallel(p, ap)
         rz_new, rr = _update_xr(x, r, z, p, ap, alpha, inv_diag)
         _update_p(p, z, rz_new / rz)
         rz = rz_new

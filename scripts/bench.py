@@ -22,8 +22,11 @@ is per set-up. Reported per set-up:
 * wall seconds per simulated second;
 * peak RSS, and bytes per particle above the baseline of an interpreter
   that has loaded every kernel (the baseline is reported too);
-* warm-up seconds: the first steps of a tiny case, i.e. numba compilation
-  (``--cold-cache``) or loading the on-disk cache (default).
+* warm-up seconds, wall and CPU: the first steps of a tiny case, i.e. numba
+  compilation (``--cold-cache``) or loading the on-disk cache (default);
+  ``--hamada`` reports the CPU seconds of `mps run` too. On a shared machine
+  CPU seconds are the steadier measure of compile time (wall time there
+  depends on the other processes).
 
 dt is 2.5e-4 s for the 7k set-up and scales with l0 (same Courant number).
 """
@@ -33,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -98,13 +102,13 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
 
     dt = 2.5e-4 * l0 / spacing_for(SIZES["7k"])
     # warm-up: every kernel compiled or loaded from the cache, on a tiny case
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     small = dambreak_case(0.02, solver, 2.5e-4 * 4)
     ps = build_particles(small)
     st = Stepper(small, ps)
     for _ in range(3):
         st.step(ps, small.time.step)
-    warm = time.perf_counter() - t0
+    warm, warm_cpu = time.perf_counter() - t0, time.process_time() - c0
     base_mb, _ = _rss_mb()
 
     case = dambreak_case(l0, solver, dt, tolerance)
@@ -144,6 +148,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
         "solver_iterations_max": int(np.max(iters)),
         "amg_setups": setups,
         "warmup_seconds": warm,
+        "warmup_cpu_seconds": warm_cpu,  # all threads; steadier than wall on a shared machine
         "wall_seconds_per_simulated_second": total / (n_steps * dt),
         "baseline_rss_mb": base_mb,
         "peak_rss_mb": peak_mb,
@@ -157,14 +162,17 @@ def run_hamada(env) -> dict:
     """`mps run cases/hamada1998.toml` in a fresh process: wall time with compilation or cache load."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        t0 = time.perf_counter()
+        t0, ru0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run([str(Path(sys.executable).parent / "mps"), "run", str(ROOT / "cases" / "hamada1998.toml"),
                         "--out", str(out), "-q"], check=True, env=env)
         wall = time.perf_counter() - t0
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
         man = json.loads((out / "run.json").read_text())
     return {
         "case": "hamada1998",
         "wall_seconds_total": wall,
+        "cpu_seconds_total": cpu,  # user + sys of `mps run`, all threads
         "wall_seconds_solver_loop": man.get("wall_seconds"),
         "steps": man.get("steps"),
         "particles": man.get("particles", {}).get("total") if isinstance(man.get("particles"), dict) else man.get("particles"),
@@ -176,8 +184,8 @@ def run_hamada(env) -> dict:
 
 def _print(res: dict):
     if res.get("case") == "hamada1998":
-        print(f"hamada1998: {res['wall_seconds_total']:.1f} s wall for `mps run` (compile/cache load and output included), "
-              f"{res['steps']} steps, {res['ms_per_step']:.1f} ms per step in the loop")
+        print(f"hamada1998: {res['wall_seconds_total']:.1f} s wall ({res['cpu_seconds_total']:.1f} s CPU) for `mps run` "
+              f"(compile/cache load and output included), {res['steps']} steps, {res['ms_per_step']:.1f} ms per step in the loop")
         if res.get("seconds_per_phase"):
             print("  seconds per phase: " + ", ".join(f"{k} {v:.1f}" for k, v in res["seconds_per_phase"].items()))
         return
@@ -191,7 +199,7 @@ def _print(res: dict):
           f"AMG set-ups {res['amg_setups']}")
     print(f"  peak RSS {res['peak_rss_mb']:.0f} MB (baseline {res['baseline_rss_mb']:.0f} MB): "
           f"{res['bytes_per_particle_above_baseline']:.0f} B/particle above baseline, {res['bytes_per_particle_total']:.0f} B total; "
-          f"warm-up {res['warmup_seconds']:.1f} s")
+          f"warm-up {res['warmup_seconds']:.1f} s ({res['warmup_cpu_seconds']:.1f} s CPU)")
 
 
 def main(argv=None):

@@ -17,3 +17,4 @@ def test_bench_runs_and_reports_every_figure():
     assert res["ms_per_step"] > 0 and res["solver_iterations_mean"] > 0
     assert res["peak_rss_mb"] >= res["baseline_rss_mb"] > 0
     assert set(res["output_ms_per_snapshot"]) == {"hdf5", "vtu"}
+    assert res["warmup_seconds"] > 0 and res["warmup_cpu_seconds"] > 0
