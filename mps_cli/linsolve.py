@@ -16,33 +16,79 @@ Iterative solvers start from the previous pressure (warm start) and stop at
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import glob
 import math
+import os
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
+from .jit import PRANGE
 
-@njit(cache=True, parallel=True)
-def _spmv(indptr, cols, vals, x, out):
-    n = indptr.shape[0] - 1
-    for i in prange(n):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += vals[k] * x[cols[k]]
+
+# The solvers launch some 60 short parallel regions per time step (5 per AMG iteration). libgomp's
+# default wait policy spins between regions: best on an idle machine (dam break 7k, 2 threads, load
+# ~1.5 on 2 cores: about 3 ms per step faster than passive), but 10-25x slower where the cores are busy
+# with other processes (load 3-5 on 2 cores: 50-280 ms per step spinning, 11-13 ms passive, 9-10
+# ms on one thread). So the workers wait passively when the machine is already fully loaded as
+# the run starts. libgomp reads the policy when numba first starts its threads, so this must run
+# before the first parallel kernel; an explicit OMP_WAIT_POLICY is always kept.
+def _wait_policy_for_load():
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average on this platform
+        return
+    if load >= (os.cpu_count() or 1):
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+_wait_policy_for_load()
+
+# Internal kernels (called from numba code only) carry no Python or C wrappers: each wrapper is
+# compiled too, and the cold-cache compile time of the solvers is what `mps run` waits for first.
+_INTERNAL = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+
+
+@njit(cache=True, parallel=PRANGE)
+def _csr_axpy(ptr, idx, val, sign, x, y, out):
+    """out = y + sign A x for sign = 1 or -1 (out may be y): every SpMV of the solvers.
+
+    sign * a * x is exactly -(a * x) for sign = -1, so ``y - A x`` comes out as
+    the plain ``s -= a * x`` loop would give it, bit for bit. The one parallel
+    kernel of the AMG solver: each parallel kernel costs about half a second of
+    compilation, and the vector operations are cheaper than a parallel launch.
+    """
+    for i in prange(out.shape[0]):
+        s = y[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            s += sign * val[k] * x[idx[k]]
         out[i] = s
 
 
-@njit(cache=True, parallel=True)
+@njit(**_INTERNAL)
 def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+# The Jacobi-CG keeps its parallel reductions (the AMG solver's are serial): a prange sum rounds
+# by the thread count, and the runs validated with `cg` (hydrostatic.toml, dam break) are those of
+# the parallel sums, so they stay as they were; cg is compiled only where a case uses it.
+@njit(cache=True, parallel=PRANGE)
+def _dot_parallel(a, b):
     s = 0.0
     for i in prange(a.shape[0]):
         s += a[i] * b[i]
     return s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     """x += alpha p; r -= alpha A p; z = M^-1 r; returns (r.z, r.r)."""
     rz = 0.0
@@ -56,9 +102,9 @@ def _update_xr(x, r, z, p, ap, alpha, inv_diag):
     return rz, rr
 
 
-@njit(cache=True, parallel=True)
+@njit(**_INTERNAL)
 def _update_p(p, z, beta):
-    for i in prange(p.shape[0]):
+    for i in range(p.shape[0]):
         p[i] = z[i] + beta * p[i]
 
 
@@ -74,22 +120,23 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
             if cols[k] == i:
                 dd = vals[k]
         inv_diag[i] = 1.0 / dd if dd != 0.0 else 1.0
-    bnorm = math.sqrt(_dot(b, b))
+    bnorm = math.sqrt(_dot_parallel(b, b))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
+    zero = np.zeros(n)
     r = np.empty(n)
-    _spmv(indptr, cols, vals, x, r)
+    _csr_axpy(indptr, cols, vals, 1.0, x, zero, r)
     for i in range(n):
         r[i] = b[i] - r[i]
     z = r * inv_diag
     p = z.copy()
-    rz = _dot(r, z)
+    rz = _dot_parallel(r, z)
     ap = np.empty(n)
-    res = math.sqrt(_dot(r, r)) / bnorm
+    res = math.sqrt(_dot_parallel(r, r)) / bnorm
     it = 0
     while res > tol and it < maxiter:
-        _spmv(indptr, cols, vals, p, ap)
-        alpha = rz / _dot(p, ap)
+        _csr_axpy(indptr, cols, vals, 1.0, p, zero, ap)
+        alpha = rz / _dot_parallel(p, ap)
         rz_new, rr = _update_xr(x, r, z, p, ap, alpha, inv_diag)
         _update_p(p, z, rz_new / rz)
         rz = rz_new
@@ -141,57 +188,42 @@ class JacobiCG(LinearSolver):
 
 # ---------------------------------------------------------------------------
 # Algebraic multigrid: pyamg builds the smoothed-aggregation hierarchy (setup);
-# the V-cycle and the conjugate-gradient loop run in numba (parallel), with a
-# weighted-Jacobi smoother so every sweep is a parallel SpMV. pyamg's own
+# the V-cycle and the conjugate-gradient loop run in numba, with a
+# weighted-Jacobi smoother so every sweep is a parallel SpMV (_csr_axpy). pyamg's own
 # cycle is serial Gauss-Seidel driven from Python, about 1.5 ms per cycle at
 # 8k unknowns; this one is several times cheaper (see README, Performance).
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, parallel=True)
+@njit(**_INTERNAL)
 def _jacobi_from_zero(inv_d, omega, b, x):
     """x = omega D^-1 b: one Jacobi sweep from x = 0."""
-    for i in prange(b.shape[0]):
+    for i in range(b.shape[0]):
         x[i] = omega * inv_d[i] * b[i]
 
 
-@njit(cache=True, parallel=True)
-def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, y):
-    """y = x + omega D^-1 (b - A x)."""
-    for i in prange(b.shape[0]):
-        s = b[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s -= val[k] * x[idx[k]]
-        y[i] = x[i] + omega * inv_d[i] * s
+@njit(**_INTERNAL)
+def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, r):
+    """x <- x + omega D^-1 (b - A x), with r = b - A x as scratch."""
+    _csr_axpy(ptr, idx, val, -1.0, x, b, r)
+    for i in range(x.shape[0]):
+        x[i] = x[i] + omega * inv_d[i] * r[i]
 
 
-@njit(cache=True, parallel=True)
-def _residual(ptr, idx, val, b, x, r):
-    """r = b - A x."""
-    for i in prange(b.shape[0]):
-        s = b[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s -= val[k] * x[idx[k]]
-        r[i] = s
+@njit(**_INTERNAL)
+def _copy(src, dst):
+    """dst[:] = src, as a loop (a slice assignment drags numba's broadcast-error formatting into the cycle)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
 
 
-@njit(cache=True, parallel=True)
-def _spmv_add(ptr, idx, val, x, y, out):
-    """out = y + M x (prolongation and correction)."""
-    for i in prange(out.shape[0]):
-        s = y[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s += val[k] * x[idx[k]]
-        out[i] = s
-
-
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _level(ptr, po, idx, val, no, n, l):
     """CSR arrays of level l from the flat hierarchy (row pointers are local to the level)."""
     return ptr[po[l]: po[l] + n[l] + 1], idx[no[l]: no[l + 1]], val[no[l]: no[l + 1]]
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n):
     """The matrix of level l: the current fine matrix at l = 0, else the setup's coarse level."""
     if l == 0:
@@ -199,34 +231,33 @@ def _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n):
     return _level(a_ptr, a_po, a_idx, a_val, a_no, n, l)
 
 
-@njit(cache=True)
+@njit(**_INTERNAL)
 def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             a_ptr, a_po, a_idx, a_val, a_no,
             p_ptr, p_po, p_idx, p_val, p_no,
             r_ptr, r_po, r_idx, r_val, r_no,
-            coarse_inv, sweeps, bv, xv, yv, rv, b0, z0):
+            coarse_inv, sweeps, bv, xv, rv, zero, b0, z0):
     """z0 = M^-1 b0 by one V-cycle: `sweeps` Jacobi sweeps down and up, exact coarsest solve.
 
     Level 0 is the current matrix (f_*); the coarser levels come from the last
     setup. With equal pre- and post-smoothing the cycle is symmetric, so it is
-    a valid preconditioner for conjugate gradients.
+    a valid preconditioner for conjugate gradients. `zero` holds zeros (at
+    least n[1] of them).
     """
     nl = n.shape[0]
-    bv[vo[0]: vo[0] + n[0]] = b0
+    _copy(b0, bv[vo[0]: vo[0] + n[0]])
     for l in range(nl - 1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
-        y = yv[vo[l]: vo[l] + n[l]]
         r = rv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
         ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         _jacobi_from_zero(d, omega[l], b, x)
         for _ in range(sweeps - 1):
-            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            x[:] = y
-        _residual(ap, ai, av, b, x, r)
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, r)
+        _csr_axpy(ap, ai, av, -1.0, x, b, r)  # residual
         rp, ri, rw = _level(r_ptr, r_po, r_idx, r_val, r_no, n[1:], l)
-        _spmv(rp, ri, rw, r, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])
+        _csr_axpy(rp, ri, rw, 1.0, r, zero, bv[vo[l + 1]: vo[l + 1] + n[l + 1]])  # restriction
     lc = nl - 1
     bc = bv[vo[lc]: vo[lc] + n[lc]]
     xc = xv[vo[lc]: vo[lc] + n[lc]]
@@ -238,16 +269,14 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     for l in range(nl - 2, -1, -1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
-        y = yv[vo[l]: vo[l] + n[l]]
+        r = rv[vo[l]: vo[l] + n[l]]
         d = inv_d[vo[l]: vo[l] + n[l]]
         ap, ai, av = _level_matrix(l, f_ptr, f_idx, f_val, a_ptr, a_po, a_idx, a_val, a_no, n)
         pp, pi, pw = _level(p_ptr, p_po, p_idx, p_val, p_no, n, l)
-        _spmv_add(pp, pi, pw, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, y)
-        x[:] = y
+        _csr_axpy(pp, pi, pw, 1.0, xv[vo[l + 1]: vo[l + 1] + n[l + 1]], x, x)  # prolongation and correction
         for _ in range(sweeps):
-            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, y)
-            x[:] = y
-    z0[:] = xv[vo[0]: vo[0] + n[0]]
+            _jacobi_sweep(ap, ai, av, d, omega[l], b, x, r)
+    _copy(xv[vo[0]: vo[0] + n[0]], z0)
 
 
 @njit(cache=True)
@@ -265,14 +294,14 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     total = vo[-1]
     bv = np.zeros(total)
     xv = np.zeros(total)
-    yv = np.zeros(total)
     rv = np.zeros(total)
+    zero = np.zeros(m)
     bnorm = math.sqrt(_dot(b, b))
     if bnorm == 0.0:
         return np.zeros(m), 0, 0.0
     x = x0.copy()
     r = np.empty(m)
-    _residual(f_ptr, f_idx, f_val, b, x, r)
+    _csr_axpy(f_ptr, f_idx, f_val, -1.0, x, b, r)
     res = math.sqrt(_dot(r, r)) / bnorm
     z = np.empty(m)
     p = np.empty(m)
@@ -282,14 +311,14 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     while res > tol and it < maxiter:
         _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d, a_ptr, a_po, a_idx, a_val, a_no,
                 p_ptr, p_po, p_idx, p_val, p_no, r_ptr, r_po, r_idx, r_val, r_no,
-                coarse_inv, sweeps, bv, xv, yv, rv, r, z)
+                coarse_inv, sweeps, bv, xv, rv, zero, r, z)
         rz_new = _dot(r, z)
         if it == 0:
-            p[:] = z
+            _copy(z, p)
         else:
             _update_p(p, z, rz_new / rz)
         rz = rz_new
-        _spmv(f_ptr, f_idx, f_val, p, ap)
+        _csr_axpy(f_ptr, f_idx, f_val, 1.0, p, zero, ap)
         alpha = rz / _dot(p, ap)
         rr = _axpy_pair(x, r, p, ap, alpha)
         res = math.sqrt(rr) / bnorm
@@ -297,11 +326,11 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     return x, it, res
 
 
-@njit(cache=True, parallel=True)
+@njit(**_INTERNAL)
 def _axpy_pair(x, r, p, ap, alpha):
     """x += alpha p; r -= alpha A p; returns r.r."""
     rr = 0.0
-    for i in prange(x.shape[0]):
+    for i in range(x.shape[0]):
         x[i] += alpha * p[i]
         r[i] -= alpha * ap[i]
         rr += r[i] * r[i]
@@ -345,6 +374,48 @@ def _jacobi_weight(A, inv_d, power_iterations=12):
         rho = nw / nv
         v = w / nw
     return 4.0 / (3.0 * max(min(rho, gershgorin), 1e-12))
+
+
+def _openblas_threads():
+    """(get, set) of the thread count of numpy's bundled OpenBLAS, or None where it is not found."""
+    libdir = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(np.__file__))), "numpy.libs")
+    for path in sorted(glob.glob(os.path.join(libdir, "*openblas*.so*"))):
+        try:
+            lib = ctypes.CDLL(path)  # already loaded by numpy: the same handle
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    return get, put
+    return None
+
+
+_BLAS_THREADS = _openblas_threads()
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """numpy's OpenBLAS on one thread inside the block (where its thread count can be set).
+
+    The coarsest-level inverse (about 220 x 220) takes 1.6 ms on one thread
+    but 100-250 ms with OpenBLAS's threads on a loaded 2-core machine, and the
+    threads spin on after the call, taking a core from the numba kernels.
+    One thread also makes the inverse, and with it the solve, independent of
+    the machine's core count (threaded and serial LAPACK differ in the last bits).
+    """
+    if _BLAS_THREADS is None:
+        yield
+        return
+    get, put = _BLAS_THREADS
+    before = get()
+    put(1)
+    try:
+        yield
+    finally:
+        put(before)
 
 
 class AMGCG(LinearSolver):
@@ -398,10 +469,11 @@ class AMGCG(LinearSolver):
         Ps = [lv.P.tocsr() for lv in ml.levels[:-1]]
         Rs = [lv.R.tocsr() for lv in ml.levels[:-1]]
         coarse = mats[-1].toarray()
-        try:
-            coarse_inv = np.linalg.inv(coarse)
-        except np.linalg.LinAlgError:
-            coarse_inv = np.linalg.pinv(coarse)
+        with _one_blas_thread():
+            try:
+                coarse_inv = np.linalg.inv(coarse)
+            except np.linalg.LinAlgError:
+                coarse_inv = np.linalg.pinv(coarse)
         self._h = (n, vo, omega, inv_d, *_flatten([None] + mats[1:], n), *_flatten(Ps, n[:-1]),
                    *_flatten(Rs, n[1:]), np.ascontiguousarray(coarse_inv))
         self._shape = A.shape

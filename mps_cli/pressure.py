@@ -37,10 +37,11 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
+from .jit import PRANGE
 from .operators import DUMMY, distance2, weight
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
 def free_surface(kind, n_star, count, n0, beta, n_count0, theta):
     """True for particles that get P = 0: n* < beta n0 (and N < theta N0 if theta > 0)."""
     n = kind.shape[0]
@@ -57,7 +58,7 @@ def free_surface(kind, n_star, count, n0, beta, n_count0, theta):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
 def source_term(kind, n_star, div_u, n0, dt, gamma, mixed):
     """Right-hand side b_i (1/s^2) of the pressure equation; see the module docstring."""
     n = kind.shape[0]
@@ -73,7 +74,7 @@ def source_term(kind, n_star, div_u, n0, dt, gamma, mixed):
     return b
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _count_row(pos, kind, dirichlet, start, index, re, n_rows, nnz):
     for i in prange(n_rows):
         c = 1
@@ -88,7 +89,7 @@ def _count_row(pos, kind, dirichlet, start, index, re, n_rows, nnz):
         nnz[i + 1] = c
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pairwise, n_rows, indptr, cols, vals):
     for i in prange(n_rows):
         k = indptr[i]
