@@ -17,8 +17,6 @@ Iterative solvers start from the previous pressure (warm start) and stop at
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import glob
 import math
 import os
 
@@ -26,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
+from threadpoolctl import threadpool_limits
 
 from .jit import PRANGE
 
@@ -376,29 +375,9 @@ def _jacobi_weight(A, inv_d, power_iterations=12):
     return 4.0 / (3.0 * max(min(rho, gershgorin), 1e-12))
 
 
-def _openblas_threads():
-    """(get, set) of the thread count of numpy's bundled OpenBLAS, or None where it is not found."""
-    libdir = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(np.__file__))), "numpy.libs")
-    for path in sorted(glob.glob(os.path.join(libdir, "*openblas*.so*"))):
-        try:
-            lib = ctypes.CDLL(path)  # already loaded by numpy: the same handle
-        except OSError:
-            continue
-        for prefix in ("scipy_openblas", "openblas"):
-            for suffix in ("64_", ""):
-                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
-                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
-                if get is not None and put is not None:
-                    return get, put
-    return None
-
-
-_BLAS_THREADS = _openblas_threads()
-
-
 @contextlib.contextmanager
 def _one_blas_thread():
-    """numpy's OpenBLAS on one thread inside the block (where its thread count can be set).
+    """numpy's BLAS/LAPACK on one thread inside the block (threadpoolctl).
 
     The coarsest-level inverse (about 220 x 220) takes 1.6 ms on one thread
     but 100-250 ms with OpenBLAS's threads on a loaded 2-core machine, and the
@@ -406,16 +385,8 @@ def _one_blas_thread():
     One thread also makes the inverse, and with it the solve, independent of
     the machine's core count (threaded and serial LAPACK differ in the last bits).
     """
-    if _BLAS_THREADS is None:
+    with threadpool_limits(limits=1, user_api="blas"):
         yield
-        return
-    get, put = _BLAS_THREADS
-    before = get()
-    put(1)
-    try:
-        yield
-    finally:
-        put(before)
 
 
 class AMGCG(LinearSolver):
