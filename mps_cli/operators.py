@@ -89,7 +89,7 @@ def number_density(pos, start, index, re):
 
 
 @njit(cache=True, inline="always")
-def _pair_viscosity(nu_i, nu_j, rho_i, rho_j, mode):
+def pair_viscosity(nu_i, nu_j, rho_i, rho_j, mode):
     """Kinematic viscosity (m^2/s) acting between i and j, felt by i.
 
     mode 0 'particle'  : nu_i (the reference paper's eq. 2)
@@ -112,7 +112,7 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
     """a_i = <nu lap u>_i = (2d / (n0 lambda)) sum_j nu_ij (u_j - u_i) w_ij (m/s^2).
 
     The reference paper's eq. 2 with a pairwise viscosity `mode` (see
-    `_pair_viscosity`). Wall and dummy particles have u = 0 (no slip); a wall
+    `pair_viscosity`). Wall and dummy particles have u = 0 (no slip); a wall
     partner takes the fluid particle's own viscosity.
     """
     n, dim = pos.shape
@@ -129,7 +129,7 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
                 continue
             w = weight(r, re)
             if kind[j] == FLUID:
-                nij = _pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
+                nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
             else:
                 nij = nu[i]
             for d in range(dim):

@@ -10,7 +10,7 @@ per velocity component:
 
 with the MPS Laplacian (Koshizuka & Oka 1996, eq. 13) at the Laplacian radius
 and exactly the pair viscosity nu_ij of the explicit kernel
-(``operators.viscous_acceleration`` / ``_pair_viscosity``, by
+(``operators.viscous_acceleration`` / ``pair_viscosity``, by
 ``solver.viscosity_average``; a wall partner takes nu_i). So for small dt the
 two schemes agree to O(dt^2) per step. One addition: a wall particle with a
 viscosity of its own (nu_j > 0; only flow-dependent rheologies give walls one,
@@ -48,7 +48,7 @@ import scipy.sparse as sp
 from numba import njit, prange
 
 from .linsolve import make_solver
-from .operators import FLUID, _pair_viscosity, distance2, weight
+from .operators import FLUID, pair_viscosity, distance2, weight
 
 TOLERANCE = 1e-10  # relative residual of each component's solve
 SCALE_INVERSE_VISCOSITY, SCALE_DENSITY = 0, 1
@@ -103,7 +103,7 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
                 continue
             w = weight(math.sqrt(d2), re)
             if kind[j] == FLUID or nu[j] > 0.0:  # a wall with a viscosity of its own (rheology.wall_viscosity)
-                nij = _pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
+                nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
             else:
                 nij = nu[i]
             a = s * coef * nij * w
