@@ -159,6 +159,8 @@ class Stepper:
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
+        if self.rheology is not None and particles.shear_strain is None:  # particles not from build_particles
+            particles.shear_strain = np.zeros(particles.n)
         if self.consolidation is not None and particles.pore_pressure is None:  # particles not from build_particles
             particles.pore_pressure, particles.effective_stress0 = cons.initial_state(
                 case, particles.position, particles.material, particles.kind)
@@ -213,8 +215,6 @@ class Stepper:
         # 2-3. viscosity and gravity, prediction (paper eq. 2; implicit: viscous.py)
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
-            if p.shear_strain is None:  # particles not from build_particles
-                p.shear_strain = np.zeros(p.n)
             p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
                                                   start, index, p.pore_pressure, p.effective_stress0, p.shear_strain)
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
