@@ -230,11 +230,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "relaxation": Key("float", None, in_range(0.0, 1.0)),
         "compressibility": Key("float", 1.0e-9, non_negative),
         "clip_negative_pressure": Key("bool", True),
-        "gradient_correction": Key("bool", False),
+        "gradient_correction": Key("bool", True),
         "linear_solver": Key("choice", "amg", choices=LINEAR_SOLVERS),
         "tolerance": Key("float", 1.0e-6, in_range(1e-16, 0.1)),  # README, Performance: what validation needs
         "max_iterations": Key("int", 2000, lambda v: None if v >= 1 else "must be >= 1"),
-        "collision_distance": Key("float", 0.5, in_range(0.0, 1.0)),
+        "collision_distance": Key("float", 0.9, in_range(0.0, 1.0)),
         "restitution": Key("float", 0.2, in_range(0.0, 1.0)),
         "viscosity_average": Key("choice", "particle", choices=VISCOSITY_AVERAGES),
         "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES),

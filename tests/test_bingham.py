@@ -236,7 +236,7 @@ def test_viscosity_scheme_defaults_and_bingham_needs_implicit():
     case = parse_case(raw, "slump")
     assert case.solver.viscosity_scheme == "implicit"  # switched on by the bingham material
     r = case.materials[0].rheology
-    assert (r.yield_stress, r.plastic_viscosity, r.regularization, r.max_viscosity) == (50.0, 0.005, 1000.0, 1000.0)
+    assert (r.yield_stress, r.plastic_viscosity, r.regularization, r.max_viscosity) == (50.0, 0.02, 1000.0, 1000.0)
     assert parse_case(case_to_dict(case), "again") == case  # the resolved case reads back the same
     raw["solver"]["viscosity_scheme"] = "explicit"
     with pytest.raises(CaseError, match=r"solver\.viscosity_scheme: \"explicit\" cannot carry .* 'mud'"):

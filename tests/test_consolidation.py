@@ -236,7 +236,7 @@ import numpy as np, numba, llvmlite.binding as llvm
 from mps_cli.case import load_case
 from mps_cli.particles import build_particles
 from mps_cli.stepper import Stepper
-case = load_case(sys.argv[1])
+case = load_case(sys.argv[1], ["solver.gradient_correction=false", "solver.collision_distance=0.5"])  # the scheme of the stored run
 p = build_particles(case)
 st = Stepper(case, p)
 for _ in range(20):
@@ -250,7 +250,7 @@ print(d, int(fp == str(ref["fingerprint"])), st.consolidation is None)
 
 
 def test_dambreak_is_bit_identical_to_the_run_before_consolidation_existed():
-    """cases/dambreak.toml, 20 steps of 5e-4 s, one numba thread, against tests/data/dambreak_20_steps.npz (made
+    """cases/dambreak.toml with the paper's scheme (the default before the corrected gradient), 20 steps of 5e-4 s, one numba thread, against tests/data/dambreak_20_steps.npz (made
     with the code before this module, commit in the file). Exact on the machine type that made it (same CPU
     model, numba and numpy); elsewhere the compiled kernels may round differently, so there within 1e-9."""
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}

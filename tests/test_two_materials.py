@@ -1,5 +1,7 @@
 """Two materials: liquefied sand (1900 kg/m^3, nu = 1e-2 m^2/s) and water (1000 kg/m^3, nu = 1e-6 m^2/s)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -34,8 +36,10 @@ HS, HW, W, L0 = 0.1, 0.1, 0.3, 0.01  # sand layer, water layer, tank width, spac
 
 @pytest.fixture(scope="module")
 def two_layer():
-    """A 0.1 m sand layer under 0.1 m of water, at rest, run for 1.2 s."""
+    """A 0.1 m sand layer under 0.1 m of water, at rest, run for 1.2 s and sampled every 5 ms (single-particle
+    pressures are noisy: a handful of snapshots gives a mean that depends on when they fall)."""
     case = two_material_case("two_layer", [("sand", [0, 0], [W, HS]), ("water", [0, HS], [W, HS + HW])], [W, 0.3], 1.2)
+    case = dataclasses.replace(case, time=dataclasses.replace(case.time, output_interval=0.005))
     p = build_particles(case)
     sand, water = p.material == 0, p.material == 1
     y0 = p.position[:, 1].copy()
@@ -46,10 +50,9 @@ def two_layer():
         f = parts.kind == FLUID
         x, y = parts.position[:, 0], parts.position[:, 1]
         bottom = f & (y < 1.5 * L0) & (x > 3 * L0) & (x < W - 3 * L0)
-        xw, yw = x[water], y[water]
-        bins = np.floor(xw / (2 * L0)).astype(int)
-        ys = np.mean([yw[bins == b].max() for b in np.unique(bins)])  # free surface (P = 0 particles)
-        expected = 1000 * 9.8 * (ys - HS) + 1900 * 9.8 * (HS - y[bottom]).mean()
+        # sum of rho g h over both layers above a bottom particle's centre: each particle carries l0^2, so the
+        # layers weigh rho g HW (water, 0.1 m) and rho g (HS - y) (sand above the centre), however they pack
+        expected = 1000 * 9.8 * HW + 1900 * 9.8 * (HS - y[bottom]).mean()
         rms_iface = np.sqrt(np.mean((y[interface] - y0[interface]) ** 2))
         mixed = int(np.count_nonzero(sand & (y > HS + 0.5 * L0)) + np.count_nonzero(water & (y < HS - 1.5 * L0)))
         rec.append((t, parts.pressure[bottom].mean(), expected, rms_iface, mixed))
@@ -58,7 +61,6 @@ def two_layer():
     return rec
 
 
-@pytest.mark.xfail(reason="measured +4.4% (pure water in the same 0.2 m tank: +7.5%); see README, Known limitations", strict=False)
 def test_two_layer_bottom_pressure(two_layer):
     late = [r for r in two_layer if r[0] >= 0.4]
     ratio = np.mean([r[1] for r in late]) / np.mean([r[2] for r in late])
