@@ -182,6 +182,26 @@ def local_minimum(pos, pressure, kind, start, index, re):
     return out
 
 
+@njit(cache=True, inline="always")
+def _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen):
+    """(ok, a00, a01, a02, a11, a12, a22): the inverse of the symmetric moment matrix M (itself symmetric), with
+    ok False when the smallest eigenvalue of M is below `min_eigen` (in 3D a lower bound of it: det / (Gershgorin
+    bound)^2); the caller then keeps the identity."""
+    if dim == 2:
+        tr, det = m00 + m11, m00 * m11 - m01 * m01
+        lam_min = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
+        if lam_min < min_eigen:
+            return False, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
+        return True, m11 / det, -m01 / det, 0.0, m00 / det, 0.0, 1.0
+    c00, c01, c02 = m11 * m22 - m12 * m12, m02 * m12 - m01 * m22, m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    g = max(abs(m00) + abs(m01) + abs(m02), abs(m01) + abs(m11) + abs(m12), abs(m02) + abs(m12) + abs(m22))
+    if det <= 0.0 or det / (g * g) < min_eigen:
+        return False, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
+    c11, c12, c22 = m00 * m22 - m02 * m02, m01 * m02 - m00 * m12, m00 * m11 - m01 * m01
+    return True, c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
+
+
 @njit(cache=True, parallel=PRANGE)
 def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
     """Inverse of M_i = (d/n0) sum_j w_ij r_ij (x) r_ij / |r_ij|^2 for fluid particles (dim x dim per particle).
@@ -192,7 +212,8 @@ def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
     2011, after Randles & Libersky 1996). Dummy particles are left out, as in
     the gradient itself. Free-surface particles, and particles whose M_i has an
     eigenvalue below `min_eigen` (half-empty neighbourhoods), keep the identity:
-    the inverse would amplify their one-sided sums.
+    the inverse would amplify their one-sided sums. (:func:`pressure_acceleration`
+    builds the same matrices inside its own neighbour loop.)
     """
     n, dim = pos.shape
     out = np.zeros((n, dim, dim))
@@ -220,29 +241,16 @@ def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
             m02 += c * dx * dz
             m12 += c * dy * dz
             m22 += c * dz * dz
-        if dim == 2:
-            tr, det = m00 + m11, m00 * m11 - m01 * m01
-            lam_min = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
-            if lam_min < min_eigen:
-                continue
-            out[i, 0, 0], out[i, 0, 1] = m11 / det, -m01 / det
-            out[i, 1, 0], out[i, 1, 1] = -m01 / det, m00 / det
-        else:
-            c00, c01, c02 = m11 * m22 - m12 * m12, m02 * m12 - m01 * m22, m01 * m12 - m02 * m11
-            det = m00 * c00 + m01 * c01 + m02 * c02
-            # smallest eigenvalue bounded below by det / (largest eigenvalue)^2 <= Gershgorin bound
-            g = max(abs(m00) + abs(m01) + abs(m02), abs(m01) + abs(m11) + abs(m12), abs(m02) + abs(m12) + abs(m22))
-            if det <= 0.0 or det / (g * g) < min_eigen:
-                continue
-            c11, c12, c22 = m00 * m22 - m02 * m02, m01 * m02 - m00 * m12, m00 * m11 - m01 * m01
-            out[i, 0, 0], out[i, 0, 1], out[i, 0, 2] = c00 / det, c01 / det, c02 / det
-            out[i, 1, 0], out[i, 1, 1], out[i, 1, 2] = c01 / det, c11 / det, c12 / det
-            out[i, 2, 0], out[i, 2, 1], out[i, 2, 2] = c02 / det, c12 / det, c22 / det
+        ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
+        if ok:
+            out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = a00, a01, a01, a11
+            if dim == 3:
+                out[i, 0, 2], out[i, 2, 0], out[i, 1, 2], out[i, 2, 1], out[i, 2, 2] = a02, a02, a12, a12, a22
     return out
 
 
 @njit(cache=True, parallel=PRANGE)
-def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, minv):
+def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, correct, surface, min_eigen):
     """a_i = -(1/rho) <grad P>_i (m/s^2) for fluid particles.
 
     <grad P>_i = (d/n0) sum_j (P_j - P^_i) r_ij w_ij / |r_ij|^2 with P^_i the
@@ -251,17 +259,20 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     Dummy particles carry no pressure and are skipped. With `pairwise`, 1/rho is
     2/(rho_i + rho_j) inside the sum (the same factor as in the pressure
     equation, so the correction is consistent across a density interface).
-    `minv` (n, d, d): the corrective matrices of :func:`gradient_correction`
-    applied to each particle's sum, or an empty array for none.
+    With `correct`, each particle's sum is multiplied by the inverse of its
+    corrective matrix M_i (:func:`gradient_correction`, Khayyer & Gotoh 2011),
+    accumulated in the same neighbour loop; `surface` particles and those whose
+    M_i has an eigenvalue below `min_eigen` keep the standard gradient.
     """
     n, dim = pos.shape
     out = np.zeros((n, dim))
     p_hat = local_minimum(pos, pressure, kind, start, index, re)
-    corrected = minv.shape[0] == n
     for i in prange(n):
         if kind[i] != FLUID:
             continue
         pmin = p_hat[i]
+        g0 = g1 = g2 = 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if kind[j] == DUMMY:
@@ -270,19 +281,30 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
             r = math.sqrt(r2)
             if r >= re or r2 == 0.0:
                 continue
-            if pairwise:
-                inv_rho = 2.0 / (rho[i] + rho[j])
-            else:
-                inv_rho = 1.0 / rho[i]
-            f = (pressure[j] - pmin) / r2 * weight(r, re) * inv_rho
-            for d in range(dim):
-                out[i, d] -= dim / n0 * f * (pos[j, d] - pos[i, d])
-        if corrected:
-            a0 = out[i, 0]
-            a1 = out[i, 1]
-            a2 = out[i, 2] if dim == 3 else 0.0
-            for d in range(dim):
-                out[i, d] = minv[i, d, 0] * a0 + minv[i, d, 1] * a1 + (minv[i, d, 2] * a2 if dim == 3 else 0.0)
+            inv_rho = 2.0 / (rho[i] + rho[j]) if pairwise else 1.0 / rho[i]
+            f = dim / n0 * ((pressure[j] - pmin) / r2 * weight(r, re) * inv_rho)
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
+            g0 -= f * dx
+            g1 -= f * dy
+            g2 -= f * dz
+            if correct:
+                w = dim / n0 * weight(r, re) / r2
+                m00 += w * dx * dx
+                m01 += w * dx * dy
+                m11 += w * dy * dy
+                m02 += w * dx * dz
+                m12 += w * dy * dz
+                m22 += w * dz * dz
+        if correct and not surface[i]:
+            ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
+            if ok:  # g2 = 0 and a02 = a12 = 0 in 2D
+                g0, g1, g2 = a00 * g0 + a01 * g1 + a02 * g2, a01 * g0 + a11 * g1 + a12 * g2, a02 * g0 + a12 * g1 + a22 * g2
+        out[i, 0] = g0
+        out[i, 1] = g1
+        if dim == 3:
+            out[i, 2] = g2
     return out
 
 

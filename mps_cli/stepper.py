@@ -268,9 +268,8 @@ class Stepper:
         t = self._tick("solve", t)
 
         # 9. correction (paper eq. 1)
-        minv = (op.gradient_correction(x_star, p.kind, surface, near_s, near_i, c.re_n, c.n0, op.CORRECTION_MIN_EIGEN)
-                if s.gradient_correction else np.empty((0, c.dim, c.dim)))
-        acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise, minv)
+        acc_p = op.pressure_acceleration(x_star, pressure, p.kind, p.density, near_s, near_i, c.re_n, c.n0, self.pairwise,
+                                         s.gradient_correction, surface, op.CORRECTION_MIN_EIGEN)
         p.velocity, p.position, speed2 = correct(x_star, u_star, acc_p, p.kind, dt)
         p.pressure = pressure
         p.number_density = n_star

@@ -47,7 +47,18 @@ ROOT = Path(__file__).resolve().parent.parent
 SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "32k": 32000, "128k": 128000, "512k": 512000, "1M": 1000000}
 
 
-def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None):
+def solver_options(pairs: list[str]) -> dict:
+    """{"key": value} from KEY=VALUE strings, each value read as TOML (true, 0.5, "cg")."""
+    import tomllib
+
+    out = {}
+    for pair in pairs:
+        key, _, value = pair.partition("=")
+        out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+    return out
+
+
+def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None, options: dict | None = None):
     from mps_cli.case import parse_case
 
     return parse_case(
@@ -59,7 +70,8 @@ def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = N
             "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [0.25, 0.5]}],
             "tank": {"min": [0.0, 0.0], "max": [1.0, 0.6]},
             "time": {"end_time": 10.0, "step": dt, "output_interval": 10.0},
-            "solver": {"linear_solver": solver, **({} if tolerance is None else {"tolerance": tolerance})},
+            "solver": {"linear_solver": solver, **({} if tolerance is None else {"tolerance": tolerance}),
+                       **(options or {})},
         },
         "bench",
     )
@@ -91,7 +103,8 @@ def _rss_mb() -> tuple[float, float]:
     return cur, peak
 
 
-def run_one(l0: float, steps: int, sim_time: float | None, solver: str, tolerance: float | None = None) -> dict:
+def run_one(l0: float, steps: int, sim_time: float | None, solver: str, tolerance: float | None = None,
+            options: dict | None = None) -> dict:
     """One set-up, in this process: warm-up on a tiny case, then the timed steps."""
     import numpy as np
 
@@ -103,7 +116,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     dt = 2.5e-4 * l0 / spacing_for(SIZES["7k"])
     # warm-up: every kernel compiled or loaded from the cache, on a tiny case
     t0, c0 = time.perf_counter(), time.process_time()
-    small = dambreak_case(0.02, solver, 2.5e-4 * 4)
+    small = dambreak_case(0.02, solver, 2.5e-4 * 4, options=options)
     ps = build_particles(small)
     st = Stepper(small, ps)
     for _ in range(3):
@@ -111,7 +124,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     warm, warm_cpu = time.perf_counter() - t0, time.process_time() - c0
     base_mb, _ = _rss_mb()
 
-    case = dambreak_case(l0, solver, dt, tolerance)
+    case = dambreak_case(l0, solver, dt, tolerance, options)
     p = build_particles(case)
     st = Stepper(case, p)
     st.step(p, dt)  # first step: AMG set-up and list build, not timed
@@ -210,6 +223,8 @@ def main(argv=None):
     ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per set-up instead of --steps")
     ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
     ap.add_argument("--tolerance", type=float, default=None, help="solver.tolerance (default: the case-file default)")
+    ap.add_argument("--solver-option", action="append", default=[], metavar="KEY=VALUE",
+                    help="a [solver] key of the dam-break set-ups, repeatable (e.g. gradient_correction=false)")
     ap.add_argument("--hamada", action="store_true", help="also time `mps run cases/hamada1998.toml`")
     ap.add_argument("--cold-cache", action="store_true", help="an empty numba cache for every set-up (true compile time)")
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
@@ -217,7 +232,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
 
     if a.one is not None:
-        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance)))
+        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance, solver_options(a.solver_option))))
         return 0
 
     caches = []
@@ -237,6 +252,8 @@ def main(argv=None):
             cmd += ["--sim-time", repr(a.sim_time)]
         if a.tolerance is not None:
             cmd += ["--tolerance", repr(a.tolerance)]
+        for pair in a.solver_option:
+            cmd += ["--solver-option", pair]
         out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=child_env())
         res = json.loads(out.stdout.strip().splitlines()[-1])
         results.append(res)
