@@ -8,6 +8,7 @@ a run can be repeated exactly. Units are SI throughout (m, s, kg, Pa).
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import re
@@ -48,6 +49,10 @@ class Rheology:
     max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham; liquefied with phi)
     friction_angle: float | None = None  # phi, degrees: tau_y = max(sigma'_v0 - u_e, 0) tan(phi) (liquefied; None: no yield)
     critical_shear_strain: float | None = None  # gamma_c: solidified (nu = max_viscosity) beyond it (liquefied with phi)
+    # sigma' of the yield stress (liquefied with phi): "geostatic" sigma'_v0 - u_e, or "pressure": the current
+    # pressure minus the hydrostatic pore water pressure below water_level (m) and u_e
+    effective_stress: str | None = None  # set (default "geostatic") only with a friction angle
+    water_level: float | None = None
 
     @property
     def liquefied(self) -> bool:
@@ -255,6 +260,7 @@ MATERIAL_KEYS = {
 # (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
 RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
+EFFECTIVE_STRESSES = ("geostatic", "pressure")
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
 DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic viscosity (1e9 x water's)
 RHEOLOGY_KEYS = {
@@ -269,10 +275,13 @@ RHEOLOGY_KEYS = {
     "friction_angle": Key("float", None, lambda v: None if 0.0 <= v < 90.0 else "must lie in [0, 90) degrees",
                           doc="phi, degrees"),
     "critical_shear_strain": Key("float", None, positive, doc="gamma_c, accumulated shear strain of solidification"),
+    "effective_stress": Key("choice", "geostatic", choices=EFFECTIVE_STRESSES),
+    "water_level": Key("float", None, doc="m, height of the free water surface (effective_stress = \"pressure\")"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
-LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain")  # liquefied: the Mohr-Coulomb yield stress
+LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain", "effective_stress",
+                   "water_level")  # liquefied: the Mohr-Coulomb yield stress
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
@@ -398,6 +407,8 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         ctx.fail("tank.pressure_rows", f"must be <= tank.wall_rows ({tk['wall_rows']})")
     tank = Tank(tk["min"], tk["max"], tk["wall_rows"], tk["pressure_rows"], tk["open_top"])
 
+    materials = [_resolve_water_level(ctx, m, materials, blocks, dim) for m in materials]
+
     sv = dict(t["solver"])
     if sv["relaxation"] is None:
         sv["relaxation"] = DEFAULT_RELAXATION[sv["pressure_source"]]
@@ -473,14 +484,30 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                  f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
     phi = r["friction_angle"]
     if phi is None:
-        for k in ("regularization", "max_viscosity", "critical_shear_strain"):
+        for k in ("regularization", "max_viscosity", "critical_shear_strain", "effective_stress", "water_level"):
             if k in raw:
                 ctx.fail(f"{path}.rheology.{k}", "only used with a friction_angle (the yield stress of the liquefied model)")
         return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})
     if r["max_viscosity"] < kinematic_viscosity:
         ctx.fail(f"{path}.rheology.max_viscosity", f"must be >= the material's kinematic_viscosity "
                  f"{kinematic_viscosity:g} m^2/s, got {r['max_viscosity']!r}")
+    if r["water_level"] is not None and r["effective_stress"] != "pressure":
+        ctx.fail(f"{path}.rheology.water_level", "only used with effective_stress = \"pressure\"")
     return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
+
+
+def _resolve_water_level(ctx: _Ctx, m: "Material", materials, blocks, dim: int) -> "Material":
+    """effective_stress = "pressure" without a water_level: the top of the highest block of another material
+    (the free water over the sand), else the top of the material's own blocks (saturated to its surface)."""
+    r = m.rheology
+    if r.effective_stress != "pressure" or r.water_level is not None:
+        return m
+    others = [b.max[dim - 1] for b in blocks if b.material != m.name]
+    own = [b.max[dim - 1] for b in blocks if b.material == m.name]
+    level = max(others) if others else max(own, default=None)
+    if level is None:
+        ctx.fail(f"materials.{m.name}.rheology.water_level", "missing and no fluid block to take it from (m)")
+    return dataclasses.replace(m, rheology=dataclasses.replace(r, water_level=float(level)))
 
 
 def _fmt_vec(v) -> str:

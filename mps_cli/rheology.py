@@ -27,6 +27,19 @@ pressure at the end of the last step. A fully liquefied particle (u_e =
 sigma'_v0) has no strength and flows with its kinematic viscosity; a drained
 one has regained the full tan(phi) sigma'_v0.
 
+With ``effective_stress = "pressure"`` the effective stress is the current one
+instead: the (total) pressure of the mixture minus the pore water pressure,
+hydrostatic below the free water surface ``water_level`` plus the excess u_e,
+
+    tau_y,i = max(Pbar_i - rho_w |g| (water_level - z_i) - u_e,i, 0) tan(phi)
+
+with Pbar_i the pressure of the last step averaged over i and its neighbours
+within re (weights 1 for i, w_ij for j: the particle pressure is noisy). In
+the initial geostatic state this equals the geostatic form, but where the sand
+is unloaded, at a face or on a slope, its strength falls with the stress, so a
+cohesionless slope stands only up to about phi (a geostatic sigma'_v0 acts as
+a cohesion there: a vertical face of height H stands while 4 tau_y > rho' g H).
+
 Solidification (``critical_shear_strain`` gamma_c, liquefied with a friction
 angle): each particle of a yield-stress material accumulates its shear strain
 gamma = sum over steps of gamma_dot dt (dimensionless, written to the
@@ -67,8 +80,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .case import Case
-from .operators import FLUID, distance2, weight
+from .case import PORE_WATER_DENSITY, Case
+from .jit import PRANGE
+from .operators import DUMMY, FLUID, distance2, weight
 
 # corrected velocity gradient where the smallest eigenvalue of M_i is at least this (1 on a full lattice)
 CORRECTION_MIN_EIGEN = 0.3
@@ -234,6 +248,32 @@ def wall_viscosity(pos, kind, nu, start, index, re):
     return out
 
 
+@njit(cache=True, parallel=PRANGE)
+def current_effective_stress(pos, pressure, kind, start, index, re, level, rho_w_g):
+    """Pbar_i - rho_w |g| (level_i - z_i) (Pa) for fluid particles, 0 elsewhere: Pbar_i the w-weighted mean pressure
+    of i (weight 1) and its fluid and wall neighbours within re, z the last coordinate (gravity along it), level (m)
+    per particle."""
+    n, dim = pos.shape
+    out = np.zeros(n)
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        sw = 1.0
+        sp = pressure[i]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] == DUMMY:
+                continue
+            r2 = distance2(pos, i, j)
+            if r2 >= re * re or r2 == 0.0:
+                continue
+            w = weight(math.sqrt(r2), re)
+            sw += w
+            sp += w * pressure[j]
+        out[i] = sp / sw - rho_w_g * (level[i] - pos[i, dim - 1])
+    return out
+
+
 class Rheology:
     """Per-step effective viscosity of the flow-dependent materials of a case (None of this runs without one)."""
 
@@ -256,27 +296,39 @@ class Rheology:
         self.nu_max = np.array([x.max_viscosity or np.inf for x in r])  # m^2/s
         # critical shear strain of solidification (liquefied with a friction angle), inf for none
         self.gamma_c = np.array([x.critical_shear_strain or np.inf for x in r])
+        # effective_stress = "pressure": the current effective stress below the water level (m) of each material
+        self.current = np.array([x.liquefied and x.effective_stress == "pressure" for x in r])
+        self.level = np.array([x.water_level if x.water_level is not None else 0.0 for x in r])
+        self.rho_w_g = PORE_WATER_DENSITY * math.sqrt(sum(g * g for g in case.gravity))  # Pa/m
         self.gamma = None  # shear rate (1/s) of the last call, for diagnostics
 
-    def yield_stress(self, material, kind, pore_pressure, stress0) -> np.ndarray:
-        """(n,) Pa: the Mohr-Coulomb yield stress max(sigma'_v0 - u_e, 0) tan(phi) of the particles of liquefied
-        materials with a friction angle (sigma'_v0, u_e: consolidation.py), 0 elsewhere (bingham: per material)."""
+    def yield_stress(self, material, kind, pore_pressure, stress0, current=None) -> np.ndarray:
+        """(n,) Pa: the Mohr-Coulomb yield stress max(sigma' - u_e, 0) tan(phi) of the particles of liquefied
+        materials with a friction angle (sigma'_v0, u_e: consolidation.py), 0 elsewhere (bingham: per material).
+        sigma' is `stress0` (sigma'_v0), or for materials with effective_stress = "pressure" `current`
+        (:func:`current_effective_stress`)."""
         n = material.shape[0]
         if not self.mohr_coulomb or pore_pressure is None:
             return np.zeros(n)
         k = np.maximum(material, 0)
         tan_phi = np.where((material >= 0) & (kind == FLUID), self.tan_phi[k], 0.0)
-        return np.maximum(stress0 - pore_pressure, 0.0) * tan_phi
+        sigma = stress0 if current is None else np.where(self.current[k], current, stress0)
+        return np.maximum(sigma - pore_pressure, 0.0) * tan_phi
 
     def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index, pore_pressure=None,
-                  stress0=None, strain=None) -> np.ndarray:
+                  stress0=None, strain=None, pressure=None) -> np.ndarray:
         """New per-particle kinematic viscosity (m^2/s) from the velocity `vel` at `pos` (neighbour list (start,
         index) at the gradient radius or beyond, (lap_start, lap_index) at the Laplacian radius or beyond):
         the Bingham law for bingham particles and for liquefied ones with a friction angle (yield stress from
-        `pore_pressure` u_e and `stress0` sigma'_v0, Pa, :meth:`yield_stress`), `nu` for other fluid particles, and
-        :func:`wall_viscosity` for walls."""
+        `pore_pressure` u_e and `stress0` sigma'_v0, Pa, or the last step's `pressure` (Pa) where the effective stress
+        is the current one, :meth:`yield_stress`), `nu` for other fluid particles, and :func:`wall_viscosity` for
+        walls."""
         self.gamma = shear_rate(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
-        tau_p = self.yield_stress(material, kind, pore_pressure, stress0)
+        current = None
+        if pressure is not None and self.current.any():
+            levels = self.level[np.maximum(material, 0)]  # m, per particle
+            current = current_effective_stress(pos, pressure, kind, start, index, self.re, levels, self.rho_w_g)
+        tau_p = self.yield_stress(material, kind, pore_pressure, stress0, current)
         k = np.maximum(material, 0)
         if strain is None:
             strain = np.zeros(material.shape[0])

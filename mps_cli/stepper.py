@@ -216,7 +216,8 @@ class Stepper:
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
             p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
-                                                  start, index, p.pore_pressure, p.effective_stress0, p.shear_strain)
+                                                  start, index, p.pore_pressure, p.effective_stress0, p.shear_strain,
+                                                  p.pressure)
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
         if self.viscous is None:
             acc = op.viscous_acceleration(

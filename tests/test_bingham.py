@@ -419,6 +419,34 @@ def test_liquefied_yield_stress_is_mohr_coulomb_of_the_effective_stress():
         parse_case(raw, "sand_block")
 
 
+def test_current_effective_stress_is_the_mean_pressure_less_the_hydrostatic_pore_water():
+    """effective_stress = "pressure": sigma' = Pbar - rho_w |g| (water_level - z) - u_e. For a linear pressure field the
+    w-weighted neighbour mean Pbar of a full lattice is the particle's own value (exact); the water level defaults to
+    the top of the other material's block, and the geostatic form stays the default."""
+    case = _sand_block(0.5, effective_stress="pressure")
+    r = case.materials[0].rheology
+    assert (r.effective_stress, r.water_level) == ("pressure", 0.1)  # no water block: the sand's own top
+    assert parse_case(case_to_dict(case), "again") == case
+    assert _sand_block(0.5).materials[0].rheology.effective_stress == "geostatic"
+    with pytest.raises(CaseError, match=r"rheology\.water_level: only used with effective_stress"):
+        _sand_block(0.5, water_level=0.2)
+    p = build_particles(case)
+    c = Constants.from_case(case)
+    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    z = p.position[:, 1]
+    pressure = 1900.0 * 9.81 * (0.1 - z)  # a linear field, continued into the walls
+    start, index = neighbor_list(p.position, c.re_n)
+    levels = np.full(p.n, 0.1)
+    current = rheo.current_effective_stress(p.position, pressure, p.kind, start, index, c.re_n, levels, rh.rho_w_g)
+    x = p.position[:, 0]
+    inner = (p.kind == 0) & (x > 3 * L0) & (x < 0.1 - 3 * L0) & (z > 3 * L0) & (z < 0.1 - 3 * L0)
+    assert inner.sum() >= 9
+    assert np.allclose(current[inner], (1900.0 - 1000.0) * 9.81 * (0.1 - z[inner]), rtol=1e-12)
+    tau = rh.yield_stress(p.material, p.kind, p.pore_pressure, p.effective_stress0, current)
+    expect = np.maximum(current - p.pore_pressure, 0.0) * math.tan(math.radians(30.0))
+    assert np.allclose(tau[inner], expect[inner], rtol=1e-12) and tau[inner].max() > 0
+
+
 def test_consolidated_sand_holds_a_steeper_slope_than_liquefied_sand():
     """The same block released fully liquefied (ratio 1, c_v so small nothing dissipates inside) and with its
     effective stress recovered (ratio 0): the strong block spreads less and stays higher after 0.6 s (measured:
