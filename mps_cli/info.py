@@ -19,6 +19,13 @@ BYTES_PER_PARTICLE = 2500
 BASE_BYTES = 250e6
 
 
+def _sigma(r) -> str:
+    """The effective stress of a liquefied material's yield stress, in words."""
+    if r.effective_stress == "pressure":
+        return f"P - rho_w g ({r.water_level:g} m - z)"
+    return "sigma'_v0"
+
+
 def stability_report(case: Case) -> dict:
     c = Constants.from_case(case)
     u = reference_speed(case)
@@ -118,7 +125,7 @@ def case_info(case: Case) -> str:
             lines.append(f"    liquefied: c_v = {r.consolidation_coefficient:g} m^2/s, initial pore pressure "
                          f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
                          + (" (consolidation only; viscosity not coupled)" if r.friction_angle is None else
-                            f"; yield stress max(sigma'_v0 - u_e, 0) tan({r.friction_angle:g} deg), m = "
+                            f"; yield stress max({_sigma(r)} - u_e, 0) tan({r.friction_angle:g} deg), m = "
                             f"{r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s (implicit viscous solve)"))
         if r.model == "bingham":
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "

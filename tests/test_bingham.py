@@ -463,6 +463,55 @@ def test_consolidated_sand_holds_a_steeper_slope_than_liquefied_sand():
     assert out[0.0][0] < out[1.0][0] - 2 * L0 and out[0.0][1] > out[1.0][1] + L0
 
 
+def _submerged_sand_block(effective_stress):
+    """A drained (ratio 0) 0.1 m x 0.1 m sand block against the wall under 0.1 m of water, phi = 30 degrees."""
+    raw = {"case": {"name": "submerged_block"}, "particles": {"spacing": L0}, "physics": {"gravity": [0.0, -9.81]},
+           "materials": {"sand": {"density": 1900.0, "kinematic_viscosity": 1e-2, "rheology": {
+               "model": "liquefied", "consolidation_coefficient": 1e-6, "initial_pore_pressure_ratio": 0.0,
+               "friction_angle": 30.0, "effective_stress": effective_stress}},
+               "water": {"density": 1000.0, "kinematic_viscosity": 1e-6}},
+           "fluid": [{"material": "sand", "min": [0.0, 0.0], "max": [0.1, 0.1]},
+                     {"material": "water", "min": [0.1, 0.0], "max": [0.4, 0.2]},
+                     {"material": "water", "min": [0.0, 0.1], "max": [0.1, 0.2]}],
+           "tank": {"min": [0.0, 0.0], "max": [0.4, 0.25]},
+           "time": {"end_time": 1.0, "step": 2e-3, "adaptive": True, "output_interval": 0.25},
+           "solver": {"linear_solver": "cg", "viscosity_average": "harmonic", "gradient_correction": False,
+                      "collision_distance": 0.9}, "output": {"vtu": False}}
+    return parse_case(raw, "submerged_block")
+
+
+def test_a_drained_face_is_weaker_with_the_current_effective_stress():
+    """Rankine: a vertical face of cohesionless soil cannot stand, while a cohesion c holds it up to H_c = 4 c / gamma'
+    (Terzaghi 1943). With the geostatic sigma'_v0 the drained block's strength acts as a cohesion (tau_y up to 510 Pa
+    at its base, H_c = 0.23 m > 0.1 m): the face stands (front +0.008 m in 1 s). With the current effective stress
+    the block creeps out at its foot (+0.026 m in 1 s) but does not collapse as Rankine has it: part of its
+    submerged weight hangs on the no-slip wall through the very large effective viscosity, so the pressure at its
+    base swings between the water's hydrostatic and the full overburden (README, Known limitations). What is
+    tested is the direction: the face is weaker with the current effective stress."""
+    out = {}
+    for mode in ("geostatic", "pressure"):
+        case = _submerged_sand_block(mode)
+        assert case.materials[0].rheology.water_level == (0.2 if mode == "pressure" else None)  # the water's top
+        p = build_particles(case)
+        sand = (p.kind == 0) & (p.material == 0)
+        x0 = p.position[sand, 0].max()
+        base = []  # mean pressure of the sand's bottom row near the wall (Pa), every 0.25 s
+
+        def record(parts, t, step):
+            b = sand & (parts.position[:, 1] < 1.5 * L0) & (parts.position[:, 0] < 0.05)
+            if t > 0:
+                base.append(parts.pressure[b].mean())
+
+        Simulation(case, p, on_output=record).run()
+        out[mode] = p.position[sand, 0].max() - x0
+        print(f"\n{mode}: base pressure {min(base):.0f}-{max(base):.0f} Pa (hydrostatic water {1000 * 9.81 * 0.195:.0f}, "
+              f"full overburden {1000 * 9.81 * 0.2 + 900 * 9.81 * 0.095:.0f})", end="")
+    print(f"\nsubmerged drained block after 1 s: front +{out['geostatic']:.3f} m with the geostatic strength, "
+          f"+{out['pressure']:.3f} m with the current effective stress")
+    assert out["geostatic"] < L0  # the face stands
+    assert out["pressure"] > out["geostatic"] + L0  # weaker: it creeps out by more than a particle spacing more
+
+
 # ------------------------------------------------------------------ liquefied: solidification at a critical strain
 def test_shear_strain_accumulates_the_shear_rate_and_solidifies_at_the_critical_strain():
     """Simple shear u = (s y, 0) on the initial lattice: the interior's shear rate is s (exact, see above), so after
