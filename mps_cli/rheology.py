@@ -100,7 +100,7 @@ def active(case: Case) -> bool:
 
 
 # ------------------------------------------------------------------ kernels
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def velocity_gradient(pos, vel, kind, start, index, re, n0, min_eigen):
     """G_i[a, b] = du_a/dx_b (1/s) by the MPS gradient (module docstring), (n, d, d); zero for non-fluid particles.
 
@@ -149,7 +149,7 @@ def velocity_gradient(pos, vel, kind, start, index, re, n0, min_eigen):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def shear_rate(pos, vel, kind, start, index, re, n0, min_eigen):
     """gamma_dot_i = sqrt(2 D_i : D_i) (1/s), D = (G + G^T)/2 with G the MPS velocity gradient; 0 for non-fluid."""
     n, dim = pos.shape
@@ -178,7 +178,7 @@ def papanastasiou(gamma, nu_p, tau_over_rho, m, nu_max):
     return nu if nu < nu_max else nu_max
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m, nu_max, tau_over_rho_particle,
                         strain, gamma_c):
     """Per-particle kinematic viscosity (m^2/s): the regularised Bingham law for fluid particles of a material
@@ -202,7 +202,7 @@ def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m,
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def accumulate_strain(strain, gamma, material, kind, model, dt):
     """strain_i + gamma_dot_i dt for fluid particles of yield-stress materials (the accumulated shear strain,
     dimensionless, integrated with the shear rate of the step's viscosity); others unchanged."""
@@ -214,7 +214,7 @@ def accumulate_strain(strain, gamma, material, kind, model, dt):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def wall_viscosity(pos, kind, nu, start, index, re):
     """Kinematic viscosity (m^2/s) given to wall and dummy particles: the w-weighted harmonic mean of the
     viscosities of their fluid neighbours within re (0 with none, or with a zero-viscosity neighbour).

@@ -47,6 +47,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
+from .jit import PRANGE
 from .linsolve import make_solver
 from .operators import FLUID, pair_viscosity, distance2, weight
 
@@ -54,7 +55,7 @@ TOLERANCE = 1e-10  # relative residual of each component's solve
 SCALE_INVERSE_VISCOSITY, SCALE_DENSITY = 0, 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _unknowns(kind, nu, mode):
     """1 for a fluid particle whose velocity is solved for, 0 otherwise (walls; nu_i = 0 in mode 'particle')."""
     n = kind.shape[0]
@@ -65,7 +66,7 @@ def _unknowns(kind, nu, mode):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _count(pos, rows, row_of, start, index, re, nnz):
     """nnz[r + 1] = 1 + unknown neighbours within re of the r-th unknown."""
     for r in prange(rows.shape[0]):
@@ -80,7 +81,7 @@ def _count(pos, rows, row_of, start, index, re, nnz):
         nnz[r + 1] = c
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, indptr, cols, vals, rhs):
     """Row r of the scaled matrix (module docstring) and its right-hand side, (m, dim), from the known
     velocities `known` (u + dt g for fluid particles, the wall velocity for walls)."""
@@ -118,7 +119,7 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
         vals[indptr[r]] = diag
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=PRANGE)
 def _known(vel, kind, gravity, dt):
     """u + dt g for fluid particles, the particle's own velocity for walls (m/s)."""
     n, dim = vel.shape
