@@ -2,7 +2,7 @@
 """Still-water diagnostics of cases/hydrostatic.toml: particle noise and bottom pressure over time windows.
 
     python scripts/hydrostatic_check.py                              # the shipped case, to 1.5 s
-    python scripts/hydrostatic_check.py --end-time 4 --set solver.gradient_correction=true
+    python scripts/hydrostatic_check.py --end-time 4 --set solver.gradient_correction=false   # the paper's gradient
     python scripts/hydrostatic_check.py --set 'fluid[0].max=[0.3, 0.2]' --set 'tank.max=[0.3, 0.3]'   # another tank
     NUMBA_NUM_THREADS=1 python scripts/hydrostatic_check.py --set solver.tolerance=1e-6
 
