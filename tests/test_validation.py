@@ -102,14 +102,14 @@ def _check_still(rec, l0):
 
 def test_hydrostatic_surface_still(hydrostatic):
     """After the start-up transient the tank stays still: no particle leaves it, the surface stays within l0 of its
-    initial row, rms speed below 3% and every particle below 10% of sqrt(g H) (measured: rms 0.016 m/s, max 0.094
+    initial row, rms speed below 3% and every particle below 10% of sqrt(g H) (measured: rms at most 0.022 m/s, max 0.094
     m/s = 5.5% of sqrt(g H))."""
     l0, rec = hydrostatic
     _check_still(rec, l0)
 
 
 @pytest.mark.xfail(reason="known defect of the paper's standard gradient: particle-scale noise (rms 0.06-0.09 m/s, "
-                   "single particles 0.4-1.4 m/s at the surface); the default scheme passes (test above); README, "
+                   "single particles 0.4-1.5 m/s at the surface); the default scheme passes (test above); README, "
                    "Known limitations", strict=False)
 def test_hydrostatic_surface_still_paper_scheme(hydrostatic_paper):
     l0, rec = hydrostatic_paper
