@@ -183,6 +183,13 @@ def local_minimum(pos, pressure, kind, start, index, re):
 
 
 @njit(cache=True, inline="always")
+def _moment_add(m00, m01, m02, m11, m12, m22, c, dx, dy, dz):
+    """The moment matrix M (its six entries) plus c r (x) r, r = (dx, dy, dz)."""
+    return (m00 + c * dx * dx, m01 + c * dx * dy, m02 + c * dx * dz,
+            m11 + c * dy * dy, m12 + c * dy * dz, m22 + c * dz * dz)
+
+
+@njit(cache=True, inline="always")
 def _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen):
     """(ok, a00, a01, a02, a11, a12, a22): the inverse of the symmetric moment matrix M (itself symmetric), with
     ok False when the smallest eigenvalue of M is below `min_eigen` (in 3D a lower bound of it: det / (Gershgorin
@@ -235,12 +242,7 @@ def gradient_correction(pos, kind, surface, start, index, re, n0, min_eigen):
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
             dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
-            m00 += c * dx * dx
-            m01 += c * dx * dy
-            m11 += c * dy * dy
-            m02 += c * dx * dz
-            m12 += c * dy * dz
-            m22 += c * dz * dz
+            m00, m01, m02, m11, m12, m22 = _moment_add(m00, m01, m02, m11, m12, m22, c, dx, dy, dz)
         ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
         if ok:
             out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = a00, a01, a01, a11
@@ -290,13 +292,8 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
             g1 -= f * dy
             g2 -= f * dz
             if correct:
-                w = dim / n0 * weight(r, re) / r2
-                m00 += w * dx * dx
-                m01 += w * dx * dy
-                m11 += w * dy * dy
-                m02 += w * dx * dz
-                m12 += w * dy * dz
-                m22 += w * dz * dz
+                c = dim / n0 * weight(r, re) / r2
+                m00, m01, m02, m11, m12, m22 = _moment_add(m00, m01, m02, m11, m12, m22, c, dx, dy, dz)
         if correct and not surface[i]:
             ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
             if ok:  # g2 = 0 and a02 = a12 = 0 in 2D
