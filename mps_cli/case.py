@@ -407,7 +407,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         ctx.fail("tank.pressure_rows", f"must be <= tank.wall_rows ({tk['wall_rows']})")
     tank = Tank(tk["min"], tk["max"], tk["wall_rows"], tk["pressure_rows"], tk["open_top"])
 
-    materials = [_resolve_water_level(ctx, m, materials, blocks, dim) for m in materials]
+    materials = [_resolve_water_level(ctx, m, blocks, dim) for m in materials]
 
     sv = dict(t["solver"])
     if sv["relaxation"] is None:
@@ -496,7 +496,7 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
     return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
 
 
-def _resolve_water_level(ctx: _Ctx, m: "Material", materials, blocks, dim: int) -> "Material":
+def _resolve_water_level(ctx: _Ctx, m: "Material", blocks, dim: int) -> "Material":
     """effective_stress = "pressure" without a water_level: the top of the highest block of another material
     (the free water over the sand), else the top of the material's own blocks (saturated to its surface)."""
     r = m.rheology
