@@ -108,6 +108,31 @@ def test_neighbor_search_with_far_outliers_stays_exact_and_small():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_pressure_acceleration_applies_the_corrective_matrix_in_its_own_loop(dim):
+    """The corrected pressure acceleration (the matrices summed inside the gradient loop) is M_i^-1 times the standard
+    one, with M_i^-1 from gradient_correction; free-surface particles keep the standard one."""
+    l0 = 0.01
+    rng = np.random.default_rng(11)
+    k = 12 if dim == 2 else 6
+    grids = np.meshgrid(*([np.arange(k) * l0] * dim), indexing="ij")
+    pos = np.stack([g.ravel() for g in grids], axis=1) + rng.uniform(-0.2, 0.2, (k**dim, dim)) * l0
+    re = 2.1 * l0
+    n0, _, _ = op.lattice_constants(re, l0, dim)
+    start, index = neighbor_list(pos, re)
+    kind = np.zeros(len(pos), dtype=np.int8)
+    surface = rng.random(len(pos)) < 0.2
+    pressure = rng.uniform(0.0, 1000.0, len(pos))
+    rho = rng.uniform(1000.0, 1900.0, len(pos))
+    for pairwise in (False, True):
+        plain = op.pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, False, surface, 0.5)
+        fused = op.pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwise, True, surface, 0.5)
+        minv = op.gradient_correction(pos, kind, surface, start, index, re, n0, 0.5)
+        assert np.allclose(fused, np.einsum("nij,nj->ni", minv, plain), rtol=1e-12, atol=1e-12)
+        assert np.array_equal(fused[surface], plain[surface])
+        assert not np.allclose(fused[~surface], plain[~surface])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_corrected_gradient_of_linear_field_is_exact_on_disordered_particles(dim):
     """Khayyer & Gotoh (2011) corrective matrix: M_i^-1 <grad phi>_i is exact for a linear phi, any arrangement."""
     l0 = 0.01
