@@ -107,15 +107,19 @@ def test_neighbor_search_with_far_outliers_stays_exact_and_small():
     assert got[0] == {1} and got[2] == set()
 
 
+def disordered_lattice(k, dim, l0, rng):
+    """k^dim particles of a square lattice of spacing l0 (m), each moved by up to 0.2 l0 in every direction."""
+    grids = np.meshgrid(*([np.arange(k) * l0] * dim), indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1) + rng.uniform(-0.2, 0.2, (k**dim, dim)) * l0
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_pressure_acceleration_applies_the_corrective_matrix_in_its_own_loop(dim):
     """The corrected pressure acceleration (the matrices summed inside the gradient loop) is M_i^-1 times the standard
     one, with M_i^-1 from gradient_correction; free-surface particles keep the standard one."""
     l0 = 0.01
     rng = np.random.default_rng(11)
-    k = 12 if dim == 2 else 6
-    grids = np.meshgrid(*([np.arange(k) * l0] * dim), indexing="ij")
-    pos = np.stack([g.ravel() for g in grids], axis=1) + rng.uniform(-0.2, 0.2, (k**dim, dim)) * l0
+    pos = disordered_lattice(12 if dim == 2 else 6, dim, l0, rng)
     re = 2.1 * l0
     n0, _, _ = op.lattice_constants(re, l0, dim)
     start, index = neighbor_list(pos, re)
@@ -137,9 +141,7 @@ def test_corrected_gradient_of_linear_field_is_exact_on_disordered_particles(dim
     """Khayyer & Gotoh (2011) corrective matrix: M_i^-1 <grad phi>_i is exact for a linear phi, any arrangement."""
     l0 = 0.01
     rng = np.random.default_rng(7)
-    k = 14 if dim == 2 else 7
-    grids = np.meshgrid(*([np.arange(k) * l0] * dim), indexing="ij")
-    pos = np.stack([g.ravel() for g in grids], axis=1) + rng.uniform(-0.2, 0.2, (k**dim, dim)) * l0
+    pos = disordered_lattice(14 if dim == 2 else 7, dim, l0, rng)
     re = 2.1 * l0
     n0, _, _ = op.lattice_constants(re, l0, dim)
     grad = np.array([3.0, -2.0, 0.5][:dim])
