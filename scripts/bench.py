@@ -48,14 +48,10 @@ SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "32k": 32000, "128k": 128000, "512k
 
 
 def solver_options(pairs: list[str]) -> dict:
-    """{"key": value} from KEY=VALUE strings, each value read as TOML (true, 0.5, "cg")."""
-    import tomllib
+    """{"key": value} of the [solver] table from KEY=VALUE strings (values as TOML, read by case.apply_overrides)."""
+    from mps_cli.case import apply_overrides
 
-    out = {}
-    for pair in pairs:
-        key, _, value = pair.partition("=")
-        out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
-    return out
+    return apply_overrides({}, [f"solver.{p}" for p in pairs], "--solver-option").get("solver", {})
 
 
 def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None, options: dict | None = None):

@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from mps_cli.case import parse_case
+from mps_cli.case import apply_overrides, parse_case
 from mps_cli.operators import FLUID
 from mps_cli.particles import build_particles
 from mps_cli.simulation import Simulation
@@ -32,16 +32,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--water", action="store_true", help="water only (0.2 m) instead of sand under water")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="solver.KEY=VALUE, repeatable (the value as TOML)")
+                    help="case override as for mps run --set, repeatable (e.g. solver.gradient_correction=false)")
     a = ap.parse_args(argv)
-    import tomllib
-
-    solver = {"linear_solver": "cg"}
-    for pair in a.overrides:
-        key, _, value = pair.partition("=")
-        if not key.startswith("solver."):
-            ap.error(f"--set {pair}: only solver.* keys")
-        solver[key[len("solver."):]] = tomllib.loads(f"v = {value}")["v"]
     lower = "water" if a.water else "sand"
     raw = {
         "case": {"name": "pressure_profile"},
@@ -53,9 +45,9 @@ def main(argv=None):
                   {"material": "water", "min": [0.0, HS], "max": [W, HS + HW]}],
         "tank": {"min": [0.0, 0.0], "max": [W, 0.3]},
         "time": {"end_time": 1.2, "step": 2e-3, "adaptive": True, "output_interval": 0.005},
-        "solver": solver,
+        "solver": {"linear_solver": "cg"},
     }
-    case = parse_case(raw, "pressure_profile")
+    case = parse_case(apply_overrides(raw, a.overrides), "pressure_profile")
     case = dataclasses.replace(case, time=dataclasses.replace(case.time, output_interval=0.005))
     names = [m.name for m in case.materials]
     samples = []
@@ -76,7 +68,7 @@ def main(argv=None):
     def expected(yc):  # weight of the layers above height yc per unit width (Pa)
         return G * (RHO["water"] * (HS + HW - max(yc, HS)) + rho_lower * max(HS - yc, 0.0))
 
-    print(f"{lower} under water, solver {solver}; {len(samples)} samples over 0.4-1.2 s")
+    print(f"{lower} under water, overrides {a.overrides or 'none'}; {len(samples)} samples over 0.4-1.2 s")
     print(" row   y (m)   P (Pa)  expected  drop to next row / (rho g l0)")
     prev = None
     for r in range(rows.min(), rows.max() + 1):
