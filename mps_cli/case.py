@@ -126,6 +126,7 @@ class SolverConfig:
     viscosity_average: str  # "particle" | "arithmetic" | "harmonic"
     density_average: str  # "pairwise" | "particle"
     viscosity_scheme: str = "explicit"  # "explicit" (paper eq. 2) | "implicit" (backward Euler, viscous.py)
+    viscous_pressure: str = "previous"  # implicit: "previous" (last step's pressure gradient in the viscous solve) | "none"
 
 
 @dataclass(frozen=True)
@@ -198,6 +199,7 @@ PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
 VISCOSITY_SCHEMES = ("explicit", "implicit")
+VISCOUS_PRESSURES = ("previous", "none")
 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
@@ -245,6 +247,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES),
         # default: "implicit" when a material has a yield stress, else "explicit" (resolved in parse_case)
         "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES),
+        # implicit viscous solve: with the last step's pressure gradient (incremental, viscous.py) or without
+        "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES),
     },
     "output": {
         "vtu": Key("bool", True),

@@ -5,8 +5,8 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 
 1. neighbours   cell-linked list, kept while no particle moved more than skin/2
 2. explicit     u* = u + dt (nu lap u + g)                    (paper eq. 2)
-                or, with solver.viscosity_scheme = "implicit", u* - dt nu lap u* = u + dt g
-                (viscous.py); first the effective viscosity of flow-dependent
+                or, with solver.viscosity_scheme = "implicit", u* - dt nu lap u* = u + dt (g - grad P^n/rho),
+                then u* += dt grad P^n/rho (viscous.py); first the effective viscosity of flow-dependent
                 (bingham) materials from the MPS strain rate      (rheology.py)
 3. predict      x* = x + dt u*
 4. collision    approaching pairs closer than the collision distance
@@ -225,9 +225,15 @@ class Stepper:
                 self.visc_mode
             )
             u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
-        else:
+        else:  # implicit, with the last step's pressure gradient at x^n in the solve (viscous.py)
+            acc_prev = None
+            if s.viscous_pressure == "previous":
+                acc_prev = op.pressure_acceleration(p.position, p.pressure, p.kind, p.density, near_s, near_i, c.re_n,
+                                                    c.n0, self.pairwise, s.gradient_correction, p.free_surface,
+                                                    op.CORRECTION_MIN_EIGEN)
+                acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
-                                                  self.gravity, dt)
+                                                  self.gravity, dt, acc_prev)
         t = self._tick("explicit", t)
 
         start, index, near_s, near_i = self._neighbors(x_star)

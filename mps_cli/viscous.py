@@ -18,6 +18,34 @@ viscosity of its own (nu_j > 0; only flow-dependent rheologies give walls one,
 the pair viscosity of nu_i and nu_j like a fluid partner. Backward Euler is unconditionally
 stable: the viscous time-step limit is dropped (the Courant limit stays).
 
+Pressure in the viscous solve (``solver.viscous_pressure = "previous"``, the
+default): the solve above splits viscosity from pressure, so the viscous
+operator acts on u + dt g, a velocity the pressure has not yet held up. For a
+still, very viscous fluid that diffuses the weight's impulse into the no-slip
+walls before the projection sees it: the walls, not the pressure, carry the
+weight (a still column with nu = 100 m^2/s had 8% of its hydrostatic bottom
+pressure). The incremental pressure-correction scheme (Goda 1979, J. Comput.
+Phys. 30:76; van Kan 1986, SIAM J. Sci. Stat. Comput. 7:870) puts the last
+step's pressure gradient in the viscous solve,
+
+    u*_i - dt (2d / (n0 lambda)) sum_j nu_ij (u*_j - u*_i) w_ij = u_i + dt (g - grad P^n / rho)_i,
+
+with grad P^n / rho the stepper's own pressure acceleration at x^n (the
+operator of the correction step) averaged over each particle and its fluid
+neighbours within the gradient radius (:func:`smoothed_acceleration`), then
+takes it off again,
+u* <- u* + dt grad P^n / rho, so the pressure equation and the correction
+stay as they are (they solve for the whole pressure P^{n+1}, not an
+increment). At rest, g = grad P^n / rho and the viscous solve sees no
+forcing; for a small viscosity the two splittings agree to O(dt^2). The
+average: what is added back passes the viscous solve undamped, so with the
+raw, noisy particle gradient the velocity after the correction would carry
+dt (a^{n+1} - a^n), the step-to-step change of the pressure noise, instead of
+dt (a^{n+1} + g); the average keeps the smooth part that carries the weight
+and leaves the noise to the projection as before (a Bingham deposit at rest:
+single particles at 26 mm/s with the raw gradient). With ``"none"`` the solve
+sees u + dt g only (the split of earlier versions).
+
 Boundaries: wall and dummy particles are Dirichlet, u* = their own velocity
 (no slip on the fixed walls, u = 0). With ``viscosity_average = "particle"``
 a fluid particle with nu_i = 0 has no viscous coupling of its own; it is
@@ -120,15 +148,44 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
 
 
 @njit(cache=True, parallel=PRANGE)
-def _known(vel, kind, gravity, dt):
-    """u + dt g for fluid particles, the particle's own velocity for walls (m/s)."""
+def _known(vel, kind, gravity, acc, dt):
+    """u + dt (g + a) for fluid particles (a: the extra acceleration, m/s^2, per particle), the particle's own velocity
+    for walls (m/s)."""
     n, dim = vel.shape
     out = vel.copy()
     for i in prange(n):
         if kind[i] != FLUID:
             continue
         for d in range(dim):
-            out[i, d] = vel[i, d] + dt * gravity[d]
+            out[i, d] = vel[i, d] + dt * (gravity[d] + acc[i, d])
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def smoothed_acceleration(pos, acc, kind, start, index, re):
+    """(n, dim) m/s^2: for fluid particles, the w-weighted mean of `acc` over i (weight 1) and its fluid neighbours
+    within re (module docstring, "Pressure in the viscous solve"); zero for walls. A uniform field is kept exactly."""
+    n, dim = pos.shape
+    out = np.zeros((n, dim))
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        sw = 1.0
+        for d in range(dim):
+            out[i, d] = acc[i, d]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if j == i or kind[j] != FLUID:
+                continue
+            r2 = distance2(pos, i, j)
+            if r2 <= 0.0 or r2 >= re * re:
+                continue
+            w = weight(math.sqrt(r2), re)
+            sw += w
+            for d in range(dim):
+                out[i, d] += w * acc[j, d]
+        for d in range(dim):
+            out[i, d] /= sw
     return out
 
 
@@ -146,10 +203,11 @@ class ImplicitViscosity:
         self.residual = 0.0  # largest relative residual of the last step
         self.direct_fallbacks = 0
 
-    def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt):
+    def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None):
         """(A, rhs (m, dim), rows, known): the scaled CSR matrix over the unknown particles `rows`, its right-hand
-        sides and the known velocities u + dt g (fluid) / wall velocity (walls)."""
-        known = _known(vel, kind, gravity, dt)
+        sides and the known velocities u + dt (g + acc) (fluid; acc (n, dim) m/s^2, zero if None) / wall velocity
+        (walls)."""
+        known = _known(vel, kind, gravity, np.zeros_like(vel) if acc is None else acc, dt)
         rows = np.flatnonzero(_unknowns(kind, nu, self.mode))
         row_of = np.full(pos.shape[0], -1, dtype=np.int64)
         row_of[rows] = np.arange(rows.size)
@@ -164,9 +222,9 @@ class ImplicitViscosity:
               indptr, cols, vals, rhs)
         return sp.csr_matrix((vals, cols, indptr), shape=(m, m)), rhs, rows, known
 
-    def velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt) -> np.ndarray:
-        """u* (m/s): the backward-Euler viscous and gravity update of every fluid particle; walls keep theirs."""
-        A, rhs, rows, known = self.system(pos, vel, kind, nu, rho, start, index, gravity, dt)
+    def velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None) -> np.ndarray:
+        """u* (m/s): the backward-Euler viscous, gravity (and `acc`) update of every fluid particle; walls keep theirs."""
+        A, rhs, rows, known = self.system(pos, vel, kind, nu, rho, start, index, gravity, dt, acc)
         u_star = known
         self.iterations, self.residual = 0, 0.0
         if rows.size == 0:
@@ -184,10 +242,15 @@ class ImplicitViscosity:
             u_star[rows, d] = x
         return u_star
 
-    def predict(self, pos, vel, kind, nu, rho, start, index, gravity, dt):
-        """(u*, x*): u* from :meth:`velocity`, x* = x + dt u* for fluid particles (walls stay)."""
-        u_star = self.velocity(pos, vel, kind, nu, rho, start, index, gravity, dt)
-        x_star = pos.copy()
+    def predict(self, pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc=None):
+        """(u*, x*): u* from :meth:`velocity`, x* = x + dt u* for fluid particles (walls stay).
+
+        `pressure_acc` (n, dim), m/s^2: the last step's pressure acceleration -grad P^n / rho (module docstring,
+        "Pressure in the viscous solve"); it takes part in the viscous solve and is taken off u* afterwards."""
+        u_star = self.velocity(pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc)
         fluid = kind == FLUID
+        if pressure_acc is not None:
+            u_star[fluid] -= dt * pressure_acc[fluid]
+        x_star = pos.copy()
         x_star[fluid] += dt * u_star[fluid]
         return u_star, x_star

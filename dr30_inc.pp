@@ -1,0 +1,1 @@
+/dev/fd/3: line 45: mps: command not found

@@ -1,0 +1,1 @@
+/dev/fd/3: line 28: mps: command not found
