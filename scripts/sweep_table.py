@@ -4,7 +4,8 @@
 
 One row per run: the swept values (one column per --param, repeatable), displacement at boundary A and
 plateau displacement (m) and slope behind A (deg) at each summary time, with --speed the fastest particle of
-the case's [postprocess] material in the last snapshot (mm/s), status and wall time (s).
+the case's [postprocess] material in the last snapshot and the 99th percentile of its particles' speeds (mm/s),
+status and wall time (s).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     times = sorted({m.group(1) for k in rows[0] for m in [re.fullmatch(r"disp_a_m_t=(.+)", k)] if m}, key=float)
     cols = [("disp_a_m", "disp. A (m)"), ("plateau_m", "plateau (m)"), ("slope_deg", "slope (deg)")]
     head = ([p.split(".")[-1] for p in params] + [f"{lab} {t} s" for q, lab in cols for t in times]
-            + (["max speed at the end (mm/s)"] if a.speed else []) + ["status", "wall (s)"])
+            + (["max / 99th-percentile speed at the end (mm/s)"] if a.speed else []) + ["status", "wall (s)"])
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     def key(r):
@@ -49,8 +50,8 @@ def main(argv=None) -> int:
                 v = r.get(f"{q}_t={t}", "")
                 vals.append("-" if v == "" else (f"{float(v):.3f}" if q.endswith("_m") else f"{float(v):.1f}"))
         if a.speed:
-            v = r.get("max_material_speed_m_s_end") or ""
-            vals.append(f"{1e3 * float(v):.1f}" if v else "-")
+            v, v99 = r.get("max_material_speed_m_s_end") or "", r.get("p99_material_speed_m_s_end") or ""
+            vals.append((f"{1e3 * float(v):.1f}" if v else "-") + " / " + (f"{1e3 * float(v99):.1f}" if v99 else "-"))
         wall = r.get("wall_seconds") or ""
         print("| " + " | ".join([*(r[p] for p in params), *vals, r.get("status", ""),
                                  f"{float(wall):.0f}" if wall else "-"]) + " |")

@@ -136,6 +136,7 @@ def test_front_of_a_planted_block_is_found(tmp_path):
     assert c["column_height"] == pytest.approx([0.1, 0.0], abs=1e-12)  # nothing left at the wall after the slide
     assert c["kinetic_energy"][1] == pytest.approx(0.5 * 1000 * L0**2 * 4.0 * len(f))  # J/m
     assert c["max_speed"][1] == pytest.approx(2.0)
+    assert c["p99_speed_material"] == pytest.approx([0.0, 2.0])  # every particle at 2 m/s: its 99th percentile too
     res = CliRunner().invoke(main, ["postprocess", str(tmp_path / "run"), "--times", "0.1", "--colour", "speed"])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "run" / "post" / "particles_t0.1_speed.png").is_file()

@@ -61,7 +61,8 @@ def column_height(x: np.ndarray, y: np.ndarray, l0: float, wall: float, floor: f
 
 def generic_curves(run, material: str | None = None, direction: float | None = None) -> dict[str, np.ndarray]:
     """Curves against time for any run: front (m), column height (m), kinetic energy, max speed (m/s) of all fluid
-    particles and of the [postprocess] material's (max_speed_material; all fluid without one).
+    particles and of the [postprocess] material's (max_speed_material; all fluid without one), and that material's
+    99th-percentile speed (p99_speed_material, m/s: MPS particle noise aside, how fast the bulk still moves).
 
     Kinetic energy sum(rho l0^d |u|^2 / 2) of the fluid particles (J per metre of depth in 2D).
     Particles the run froze (left the domain) are left out.
@@ -78,7 +79,7 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
     wall = case.tank.min[0] if direction >= 0 else case.tank.max[0]
     rho = np.array([m.density for m in case.materials])[np.where(fluid, run.material, 0)]
     mass = np.where(fluid, rho * l0**d, 0.0)
-    front, height, ke, vmax, vmat = [], [], [], [], []
+    front, height, ke, vmax, vmat, v99 = [], [], [], [], [], []
     for i in range(len(run.times)):
         p, u = run.position[i], run.velocity[i]
         live = ~run.frozen[i]
@@ -90,8 +91,10 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
         vmax.append(float(np.sqrt(u2.max())) if u2.size else 0.0)
         um = (u[m] ** 2).sum(axis=1)
         vmat.append(float(np.sqrt(um.max())) if um.size else 0.0)
+        v99.append(float(np.sqrt(np.percentile(um, 99.0))) if um.size else 0.0)
     out = {"time": run.times.copy(), "front": np.array(front), "column_height": np.array(height),
-           "kinetic_energy": np.array(ke), "max_speed": np.array(vmax), "max_speed_material": np.array(vmat)}
+           "kinetic_energy": np.array(ke), "max_speed": np.array(vmax), "max_speed_material": np.array(vmat),
+           "p99_speed_material": np.array(v99)}
     L = case.reference.get("column_width")
     if L:
         g = math.sqrt(sum(c * c for c in case.gravity))
