@@ -1,1 +1,0 @@
-/dev/fd/3: line 45: mps: command not found
