@@ -187,6 +187,24 @@ def test_implicit_equals_explicit_for_small_dt(mode):
     assert errs[0] < 1e-2 and errs[1] < 1e-3 and errs[1] < 0.2 * errs[0]  # first order in dt, as O(dt^2)/dt
 
 
+def test_smoothed_acceleration_keeps_a_uniform_field_and_averages_noise():
+    """viscous.smoothed_acceleration: a uniform field (the weight, -g) is kept exactly, a particle-scale random
+    field is damped (the mean of about 13 neighbours within re = 2.1 l0), walls get zero."""
+    from mps_cli.viscous import smoothed_acceleration
+
+    pos, kind = _box(20, 20, 3)
+    re = 2.1 * L0
+    start, index = neighbor_list(pos, re)
+    uniform = np.tile([0.0, 9.81], (len(pos), 1))
+    out = smoothed_acceleration(pos, uniform, kind, start, index, re)
+    fluid = kind == 0
+    assert np.allclose(out[fluid], uniform[fluid], rtol=0, atol=1e-12) and not out[~fluid].any()
+    noise = np.random.default_rng(1).normal(size=pos.shape)
+    sm = smoothed_acceleration(pos, noise, kind, start, index, re)
+    inner = fluid & interior(pos, 3 * L0)
+    assert sm[inner].std() < 0.5 * noise[inner].std()
+
+
 def _viscous_column_bottom_pressure(tmp_path, viscous_pressure):
     """Mean bottom-row pressure / rho g (H - y) of the still 0.3 m column of cases/hydrostatic.toml with a
     kinematic viscosity of 10 m^2/s (nu dt / l0^2 = 100) and the implicit viscous solve, over 0.75-1.0 s."""
