@@ -49,6 +49,8 @@ class Rheology:
     max_viscosity: float | None = None  # cap on the effective kinematic viscosity, m^2/s (bingham; liquefied with phi)
     friction_angle: float | None = None  # phi, degrees: tau_y = max(sigma'_v0 - u_e, 0) tan(phi) (liquefied; None: no yield)
     critical_shear_strain: float | None = None  # gamma_c: solidified (nu = max_viscosity) beyond it (liquefied with phi)
+    # what gamma_c does: "rigid" (nu = max_viscosity from then on) or "dilatant" (u_e = 0 from then on: drained)
+    solidification: str | None = None  # set (default "rigid") only with a friction angle
     # sigma' of the yield stress (liquefied with phi): "geostatic" sigma'_v0 - u_e, or "pressure": the current
     # pressure minus the hydrostatic pore water pressure below water_level (m) and u_e
     effective_stress: str | None = None  # set (default "geostatic") only with a friction angle
@@ -265,6 +267,7 @@ MATERIAL_KEYS = {
 RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
 EFFECTIVE_STRESSES = ("geostatic", "pressure")
+SOLIDIFICATIONS = ("rigid", "dilatant")  # critical_shear_strain: nu = max_viscosity, or u_e = 0 (drained)
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
 DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic viscosity (1e9 x water's)
 RHEOLOGY_KEYS = {
@@ -280,12 +283,13 @@ RHEOLOGY_KEYS = {
                           doc="phi, degrees"),
     "critical_shear_strain": Key("float", None, positive, doc="gamma_c, accumulated shear strain of solidification"),
     "effective_stress": Key("choice", "geostatic", choices=EFFECTIVE_STRESSES),
+    "solidification": Key("choice", "rigid", choices=SOLIDIFICATIONS),
     "water_level": Key("float", None, doc="m, height of the free water surface (effective_stress = \"pressure\")"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
 LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain", "effective_stress",
-                   "water_level")  # liquefied: the Mohr-Coulomb yield stress
+                   "water_level", "solidification")  # liquefied: the Mohr-Coulomb yield stress
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
@@ -488,7 +492,8 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                  f"pore water's {PORE_WATER_DENSITY:g} kg/m^3 (effective stress (rho_sat - rho_w) g z)")
     phi = r["friction_angle"]
     if phi is None:
-        for k in ("regularization", "max_viscosity", "critical_shear_strain", "effective_stress", "water_level"):
+        for k in ("regularization", "max_viscosity", "critical_shear_strain", "effective_stress", "water_level",
+                  "solidification"):
             if k in raw:
                 ctx.fail(f"{path}.rheology.{k}", "only used with a friction_angle (the yield stress of the liquefied model)")
         return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY})
@@ -497,6 +502,8 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                  f"{kinematic_viscosity:g} m^2/s, got {r['max_viscosity']!r}")
     if r["water_level"] is not None and r["effective_stress"] != "pressure":
         ctx.fail(f"{path}.rheology.water_level", "only used with effective_stress = \"pressure\"")
+    if "solidification" in raw and r["critical_shear_strain"] is None:
+        ctx.fail(f"{path}.rheology.solidification", "only used with a critical_shear_strain")
     return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
 
 

@@ -17,7 +17,10 @@ condition at walls. Drainage (Dirichlet, u_e = 0): a liquefied particle on
 the free surface of the pressure equation (``n* < beta n0``) or with a fluid
 particle of another material (e.g. water) closer than 1.5 l0 is drained: the
 sand surface and the sand-water interface. The drained boundary therefore lies
-at the centres of the drained particles.
+at the centres of the drained particles. Particles of a material with
+``solidification = "dilatant"`` whose shear strain has reached its critical
+strain are drained too (rheology.py; the stepper adds them to the free-surface
+flags it passes in).
 
 Time: backward Euler, so a large c_v never limits the step (the explicit limit
 would be dt <= lambda / (4 d c_v)):

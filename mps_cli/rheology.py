@@ -46,7 +46,15 @@ gamma = sum over steps of gamma_dot dt (dimensionless, written to the
 snapshots as ``shear_strain``); once gamma >= gamma_c the particle is taken as
 solidified (the dilatancy of loose sand stops the flow after a limited strain,
 as in the critical-strain models of liquefied flow, e.g. Uzuoka et al. 1998)
-and keeps the capped viscosity ``max_viscosity`` from then on.
+and keeps the capped viscosity ``max_viscosity`` from then on
+(``solidification = "rigid"``, the default). With ``solidification =
+"dilatant"`` the particle instead regains its full frictional strength: its
+excess pore pressure is held at zero from then on (it joins the drained
+particles of the consolidation, consolidation.py), the reading of the
+critical strain as the strain at which loose sand dilates and its liquefied
+state ends (the phase transformation of cyclic mobility; Ishihara 1993,
+Geotechnique 43:351), while its viscosity keeps following the Mohr-Coulomb
+law.
 
 As gamma_dot -> 0 the law tends to nu_p + tau_y m / rho (finite: the
 "unyielded" material creeps at a shear rate of order 1/m), so the cap only
@@ -294,8 +302,13 @@ class Rheology:
         self.rho = np.array([m.density for m in mats])  # kg/m^3
         self.m = np.array([x.regularization or 0.0 for x in r])  # s
         self.nu_max = np.array([x.max_viscosity or np.inf for x in r])  # m^2/s
-        # critical shear strain of solidification (liquefied with a friction angle), inf for none
-        self.gamma_c = np.array([x.critical_shear_strain or np.inf for x in r])
+        # critical shear strain of solidification (liquefied with a friction angle), inf for none: rigid
+        # (max_viscosity) in gamma_c, dilatant (drained, u_e = 0) in gamma_dilatant
+        self.gamma_c = np.array([x.critical_shear_strain if x.critical_shear_strain and x.solidification == "rigid"
+                                 else np.inf for x in r])
+        self.gamma_dilatant = np.array([x.critical_shear_strain if x.critical_shear_strain and x.solidification == "dilatant"
+                                        else np.inf for x in r])
+        self.dilatant = bool(np.isfinite(self.gamma_dilatant).any())
         # effective_stress = "pressure": the current effective stress below the water level (m) of each material
         self.current = np.array([x.liquefied and x.effective_stress == "pressure" for x in r])
         self.level = np.array([x.water_level if x.water_level is not None else 0.0 for x in r])
@@ -335,6 +348,14 @@ class Rheology:
         nu = effective_viscosity(self.gamma, material, kind, nu, self.model, self.nu_p, self.tau_over_rho,
                                  self.m, self.nu_max, tau_p / self.rho[k], strain, self.gamma_c)
         return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)
+
+    def dilated(self, strain, material, kind) -> np.ndarray | None:
+        """(n,) bool: fluid particles of a material with solidification = "dilatant" whose accumulated shear strain
+        has reached its gamma_c (drained from then on, consolidation.py); None when no material is dilatant."""
+        if not self.dilatant:
+            return None
+        k = np.maximum(material, 0)
+        return (kind == FLUID) & (material >= 0) & (strain >= self.gamma_dilatant[k])
 
     def strain(self, strain, material, kind, dt) -> np.ndarray:
         """Accumulated shear strain after a step of dt (s), with the shear rate of the last :meth:`viscosity`."""

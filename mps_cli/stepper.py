@@ -285,6 +285,10 @@ class Stepper:
 
         # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
         if self.consolidation is not None:
-            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, surface, start, index, dt)
+            drained = surface  # free surface; with a dilatant material also the particles past its gamma_c
+            dilated = None if self.rheology is None else self.rheology.dilated(p.shear_strain, p.material, p.kind)
+            if dilated is not None:
+                drained = surface | dilated
+            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, drained, start, index, dt)
             self._tick("consolidation", t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))

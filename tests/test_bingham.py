@@ -602,8 +602,8 @@ def test_shear_strain_accumulates_the_shear_rate_and_solidifies_at_the_critical_
 
 def test_solidification_stops_liquefied_sand_earlier():
     """The fully liquefied block of the test above released with and without a critical strain: with gamma_c = 1
-    the sand that has sheared that much solidifies, so the block spreads less (measured front after 0.6 s: 0.200 m
-    without, 0.129 m with; median strain without 1.9)."""
+    the sand that has sheared that much solidifies, so the block spreads less (measured front after 0.6 s: 0.215 m
+    without, 0.130 m with; median strain without 1.9)."""
     fronts = {}
     for gamma_c in (None, 1.0):
         case = _sand_block(1.0, **({} if gamma_c is None else {"critical_shear_strain": gamma_c}))
@@ -616,3 +616,31 @@ def test_solidification_stops_liquefied_sand_earlier():
             assert solid.any() and not solid.all()  # some sand solidified, not all of it
     print(f"\nliquefied block after 0.6 s: front {fronts[None]:.3f} m without, {fronts[1.0]:.3f} m with gamma_c = 1")
     assert fronts[1.0] < fronts[None] - 2 * L0
+
+
+def test_dilatant_solidification_drains_the_sheared_sand():
+    """solidification = "dilatant": past gamma_c a particle's excess pore pressure is zero from then on (it is
+    drained, consolidation.py) and its viscosity still follows the Mohr-Coulomb law (no max_viscosity). The fully
+    liquefied block released with gamma_c = 1 and c_v = 1e-6 m^2/s (so that besides its surface only the dilated
+    sand drains): the sheared sand regains its strength, so the block spreads less than without (measured front
+    after 0.6 s: 0.215 m without, 0.188 m with; rigid solidification at the same gamma_c: 0.130 m)."""
+    case = _sand_block(1.0, critical_shear_strain=1.0, solidification="dilatant")
+    assert case.materials[0].rheology.solidification == "dilatant"
+    assert parse_case(case_to_dict(case), "again") == case
+    with pytest.raises(CaseError, match=r"rheology\.solidification: only used with a critical_shear_strain"):
+        _sand_block(1.0, solidification="dilatant")
+    fronts = {}
+    for extra in ({}, {"critical_shear_strain": 1.0, "solidification": "dilatant"}):
+        case = _sand_block(1.0, **extra)
+        p = build_particles(case)
+        Simulation(case, p).run()
+        f = p.kind == 0
+        fronts[bool(extra)] = p.position[f, 0].max()
+        if extra:
+            dilated = f & (p.shear_strain >= 1.0)
+            assert dilated.any() and not dilated[f].all()
+            assert np.all(p.pore_pressure[dilated] == 0.0)  # drained from the step it reached gamma_c
+            assert np.all(p.viscosity[dilated] < 1000.0)  # not made rigid
+    print(f"\nliquefied block after 0.6 s: front {fronts[False]:.3f} m without, {fronts[True]:.3f} m with dilatant "
+          f"gamma_c = 1")
+    assert fronts[True] < fronts[False] - L0
