@@ -502,8 +502,10 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                  f"{kinematic_viscosity:g} m^2/s, got {r['max_viscosity']!r}")
     if r["water_level"] is not None and r["effective_stress"] != "pressure":
         ctx.fail(f"{path}.rheology.water_level", "only used with effective_stress = \"pressure\"")
-    if "solidification" in raw and r["critical_shear_strain"] is None:
-        ctx.fail(f"{path}.rheology.solidification", "only used with a critical_shear_strain")
+    if r["critical_shear_strain"] is None:
+        if "solidification" in raw:
+            ctx.fail(f"{path}.rheology.solidification", "only used with a critical_shear_strain")
+        r = {**r, "solidification": None}  # set (default "rigid") only with a critical strain
     return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
 
 
