@@ -1,12 +1,19 @@
-"""Pressure against hydrostatic, snapshot by snapshot, in a window of a run: how steady the MPS pressure is.
+"""Pressure against hydrostatic, snapshot by snapshot or step by step, in a window: how steady the MPS pressure is.
 
     python scripts/pressure_noise.py RUN_DIR [--material water] [--x 0.05 0.15] [--below 0.1]
+    python scripts/pressure_noise.py --per-step CASE --end-time 0.45 [--from 0.3] [--set KEY=VALUE] [--flat-sand]
 
 For the fluid particles of MATERIAL with x in [X0, X1] and height below BELOW (m), prints per snapshot the
 mean of P - rho_w |g| (s - y), s the highest such particle of the window's column plus l0/2 (the local water
 surface, mass-based as in the hydrostatic tests), then the mean and standard deviation over the snapshots.
 Written for the water in front of boundary A in the hamada1998 cases (the defaults), where the pressure the
 liquefied sand's strength is made from comes from (README, Known limitations).
+
+--per-step runs CASE (no output written) and takes the same window after every step from --from on; it prints
+the mean and standard deviation, the standard deviation of the step-to-step change and the lag-1
+autocorrelation (white noise: about 0; a slow drift: near 1). --flat-sand (hamada1998 geometry) puts a flat
+sand layer 0.3 m deep under 0.15 m of water over the whole tank: the same tank without flow (use it with
+--material sand; the deviation is then from rho_sand |g| (s - y), whose standard deviation is still the noise).
 """
 
 from __future__ import annotations
@@ -19,40 +26,98 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mps_cli.case import load_case  # noqa: E402
+from mps_cli.case import apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.output.hdf5 import read_snapshots  # noqa: E402
+
+# --flat-sand: the hamada1998 tank with the sand layer under the water everywhere (no partition, no flow)
+FLAT_SAND = [{"material": "sand", "min": [0.0, 0.0], "max": [1.7, 0.3]},
+             {"material": "water", "min": [0.0, 0.3], "max": [1.7, 0.45]}]
+
+
+def window_deviation(x, pressure, fluid, window, below, rho_g, l0):
+    """(mean of P - rho g (s - y) over the window's particles below `below` (Pa), their number, s (m)), or None
+    when the window is empty; `fluid` (n,) bool: the particles of the material."""
+    col = fluid & (x[:, 0] >= window[0]) & (x[:, 0] <= window[1])
+    low = col & (x[:, 1] < below)
+    if not low.any():
+        return None
+    surface = x[col, 1].max() + 0.5 * l0
+    return float((pressure[low] - rho_g * (surface - x[low, 1])).mean()), int(low.sum()), surface
+
+
+def per_step(case, k, a, rho_g) -> np.ndarray:
+    """Run `case` to a.end_time (no output) and return the window deviation (Pa) of material `k` after each step
+    from a.start on."""
+    from mps_cli.particles import build_particles
+    from mps_cli.simulation import Simulation
+
+    p = build_particles(case)
+    fluid = (p.kind == 0) & (p.material == k)
+    sim = Simulation(case, p)
+    step, dev = sim.stepper.step, []
+
+    def recorded(parts, dt):
+        info = step(parts, dt)
+        if sim.t + dt >= a.start:
+            w = window_deviation(parts.position, parts.pressure, fluid, a.x, a.below, rho_g, case.spacing)
+            if w is not None:
+                dev.append(w[0])
+        return info
+
+    sim.stepper.step = recorded
+    sim.run(end_time=a.end_time, initial_output=False)
+    return np.array(dev)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("run_dir", type=Path, nargs="?", help="a run directory (snapshot mode)")
     ap.add_argument("--material", default="water")
     ap.add_argument("--x", nargs=2, type=float, default=(0.05, 0.15), metavar=("X0", "X1"), help="m")
     ap.add_argument("--below", type=float, default=0.1, help="m: particles below this height")
+    ap.add_argument("--per-step", type=Path, metavar="CASE", help="run CASE and take the window after every step")
+    ap.add_argument("--end-time", type=float, default=0.45, help="s, --per-step: end of the run")
+    ap.add_argument("--from", dest="start", type=float, default=0.3, help="s, --per-step: first step taken")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="--per-step: override a case key, as mps run --set")
+    ap.add_argument("--flat-sand", action="store_true", help="--per-step: a flat sand layer, no partition")
     a = ap.parse_args(argv)
-    case = load_case(a.run_dir / "case.toml")
+    if (a.run_dir is None) == (a.per_step is None):
+        print("error: give either RUN_DIR or --per-step CASE", file=sys.stderr)
+        return 2
+    source = a.per_step if a.per_step is not None else a.run_dir / "case.toml"
+    raw = apply_overrides(load_raw(source), a.overrides) if a.overrides else load_raw(source)
+    if a.flat_sand:
+        raw = {**raw, "fluid": FLAT_SAND}
+    case = parse_case(raw, str(source))
     names = [m.name for m in case.materials]
     if a.material not in names:
-        print(f"error: --material: {a.material!r} is not a material of {a.run_dir / 'case.toml'} ({', '.join(names)})",
-              file=sys.stderr)
+        print(f"error: --material: {a.material!r} is not a material of {source} ({', '.join(names)})", file=sys.stderr)
         return 2
     k = names.index(a.material)
     rho_g = case.materials[k].density * abs(case.gravity[-1])
+    if a.per_step is not None:
+        dev = per_step(case, k, a, rho_g)
+        if dev.size < 3:
+            print("error: fewer than 3 steps with particles in the window", file=sys.stderr)
+            return 1
+        c = dev - dev.mean()
+        print(f"over {dev.size} steps from t = {a.start:g} s: mean {dev.mean():+.0f} Pa, standard deviation "
+              f"{dev.std():.0f} Pa, step-to-step change {np.diff(dev).std():.0f} Pa (standard deviation), lag-1 "
+              f"autocorrelation {float((c[:-1] * c[1:]).sum() / (c * c).sum()):+.2f}")
+        return 0
     static, snaps = read_snapshots(a.run_dir / "particles.h5", fields=("position", "pressure"))
     fluid = (static["kind"] == 0) & (static["material"] == k)
     dev = []
     for t, _, s in snaps:
         if t <= 0.0:
             continue
-        x = s["position"]
-        col = fluid & (x[:, 0] >= a.x[0]) & (x[:, 0] <= a.x[1])
-        low = col & (x[:, 1] < a.below)
-        if not low.any():
+        w = window_deviation(s["position"], s["pressure"], fluid, a.x, a.below, rho_g, case.spacing)
+        if w is None:
             continue
-        surface = x[col, 1].max() + 0.5 * case.spacing
-        d = float((s["pressure"][low] - rho_g * (surface - x[low, 1])).mean())
-        dev.append(d)
-        print(f"t = {t:7.3f} s   P - rho g (s - y) = {d:+8.0f} Pa   ({low.sum()} particles, surface {surface:.3f} m)")
+        dev.append(w[0])
+        surface = w[2]
+        print(f"t = {t:7.3f} s   P - rho g (s - y) = {w[0]:+8.0f} Pa   ({w[1]} particles, surface {surface:.3f} m)")
     if not dev:
         print("error: no particle in the window", file=sys.stderr)
         return 1
