@@ -43,6 +43,9 @@ class Rheology:
     consolidation_coefficient: float | None = None  # c_v, m^2/s (liquefied)
     initial_pore_pressure_ratio: float = 1.0  # u_e0 / sigma'_v0, 0..1 (liquefied)
     initial_pore_pressure: str = "geostatic"  # profile of u_e0: "geostatic" | "uniform" (liquefied)
+    # change of u_e as the particle's overburden changes (liquefied): "none", or "undrained" (B = 1: u_e follows the
+    # vertical stress of the current geometry, consolidation.py)
+    overburden_response: str = "none"
     yield_stress: float | None = None  # tau_y, Pa (bingham)
     plastic_viscosity: float | None = None  # nu_p, kinematic, m^2/s (bingham; default the material's kinematic_viscosity)
     regularization: float | None = None  # Papanastasiou exponent m, s (bingham; liquefied with phi)
@@ -129,6 +132,7 @@ class SolverConfig:
     density_average: str  # "pairwise" | "particle"
     viscosity_scheme: str = "explicit"  # "explicit" (paper eq. 2) | "implicit" (backward Euler, viscous.py)
     viscous_pressure: str = "previous"  # implicit: "previous" (last step's pressure gradient in the viscous solve) | "none"
+    viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
 
 
 @dataclass(frozen=True)
@@ -251,6 +255,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES),
         # implicit viscous solve: with the last step's pressure gradient (incremental, viscous.py) or without
         "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES),
+        # implicit viscous solve: relative residual of each velocity component (README, Performance)
+        "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1)),
     },
     "output": {
         "vtu": Key("bool", True),
@@ -266,6 +272,7 @@ MATERIAL_KEYS = {
 # (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
 RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
+OVERBURDEN_RESPONSES = ("none", "undrained")  # consolidation.py: u_e kept, or changed with the overburden (B = 1)
 EFFECTIVE_STRESSES = ("geostatic", "pressure")
 SOLIDIFICATIONS = ("rigid", "dilatant")  # critical_shear_strain: nu = max_viscosity, or u_e = 0 (drained)
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
@@ -275,6 +282,7 @@ RHEOLOGY_KEYS = {
     "consolidation_coefficient": Key("float", None, positive, doc="c_v, m^2/s"),
     "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0), doc="u_e0 / sigma'_v0"),
     "initial_pore_pressure": Key("choice", "geostatic", choices=PORE_PRESSURE_PROFILES),
+    "overburden_response": Key("choice", "none", choices=OVERBURDEN_RESPONSES),
     "yield_stress": Key("float", None, non_negative, doc="tau_y, Pa"),
     "plastic_viscosity": Key("float", None, non_negative, doc="nu_p, kinematic, m^2/s"),
     "regularization": Key("float", DEFAULT_REGULARIZATION, positive, doc="Papanastasiou m, s"),
@@ -286,7 +294,8 @@ RHEOLOGY_KEYS = {
     "solidification": Key("choice", "rigid", choices=SOLIDIFICATIONS),
     "water_level": Key("float", None, doc="m, height of the free water surface (effective_stress = \"pressure\")"),
 }
-LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure")
+LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
+                  "overburden_response")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
 LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain", "effective_stress",
                    "water_level", "solidification")  # liquefied: the Mohr-Coulomb yield stress

@@ -44,6 +44,27 @@ u_e0 = ratio max(sigma'_v0) for every particle of the material
 (``"uniform"``: the one-dimensional Terzaghi problem, for validation). The
 vertical is the last coordinate axis.
 
+Undrained response to the overburden (``overburden_response = "undrained"``;
+``"none"``, the default, leaves u_e to the consolidation alone): in a
+saturated sand, a change of total stress applied faster than the water can
+drain is carried by the pore water (Skempton 1954, Geotechnique 4:143, B = 1
+for saturated soil), which is Terzaghi's equation under a time-varying load,
+
+    du_e/dt = c_v lap u_e + d sigma_v/dt.
+
+sigma_v here is the overburden of the current geometry (:func:`overburden_stress`:
+(rho_sat - rho_w) |g| times the depth below the material's surface in the
+particle's l0-wide column, columns from x = 0, the same rule as the initial
+state), and each step adds its change from x^n to x^{n+1} to u_e before the
+consolidation solve (:meth:`Consolidation.loading`). So sand that flows from
+depth to a shallower place keeps its effective stress (zero if it was fully
+liquefied) instead of carrying the excess pore pressure of its old depth,
+which the effective stress sigma'_v0 - u_e or P - p_w - u_e would otherwise
+have to dissipate before any strength returns; sand loaded by the material
+flowing over it gains excess pore pressure, not strength, until it drains.
+u_e may turn negative (undrained unloading of drained sand); drained
+particles keep u_e = 0.
+
 Coupling: without a ``friction_angle`` u_e is computed and written to the
 snapshots but does not change the viscosity (the liquefied material flows with
 its ``kinematic_viscosity`` like a newtonian one). With a ``friction_angle`` phi,
@@ -79,6 +100,16 @@ def active(case: Case) -> bool:
     return bool(liquefied_materials(case).any())
 
 
+def column_depth(vertical: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """(m,) m: top - z, the height of the highest particle of each particle's column (the same row of the integer
+    (m, d-1) `bins`) above the particle (0 for the top one)."""
+    _, col = np.unique(bins, axis=0, return_inverse=True)
+    col = col.ravel()
+    top = np.full(col.max() + 1, -np.inf)
+    np.maximum.at(top, col, vertical)
+    return top[col] - vertical
+
+
 def initial_state(case: Case, position: np.ndarray, material: np.ndarray, kind: np.ndarray):
     """(u_e0, sigma'_v0), each (N,) Pa, zero outside the liquefied materials; see the module docstring."""
     n, dim = position.shape
@@ -94,16 +125,30 @@ def initial_state(case: Case, position: np.ndarray, material: np.ndarray, kind: 
         pos = position[sel]
         horizontal, vertical = pos[:, : dim - 1], pos[:, dim - 1]
         cols = np.rint((horizontal - horizontal.min(axis=0)) / l0).astype(np.int64)  # column of each particle
-        _, col = np.unique(cols, axis=0, return_inverse=True)
-        col = col.ravel()
-        top = np.full(col.max() + 1, -np.inf)
-        np.maximum.at(top, col, vertical)
-        depth = top[col] + 0.5 * l0 - vertical  # m below the material's surface in the column
+        depth = column_depth(vertical, cols) + 0.5 * l0  # m below the material's surface in the column
         s = (m.density - PORE_WATER_DENSITY) * g * depth
         sigma0[sel] = s
         r = m.rheology
         u0[sel] = r.initial_pore_pressure_ratio * (s.max() if r.initial_pore_pressure == "uniform" else s)
     return u0, sigma0
+
+
+def overburden_stress(position: np.ndarray, material: np.ndarray, kind: np.ndarray, select: np.ndarray,
+                      buoyant_weight: np.ndarray, l0: float) -> np.ndarray:
+    """(N,) Pa: the vertical effective overburden stress of the current geometry, (rho_sat - rho_w) |g| z with z
+    the depth below the surface of the particle's material in its column (columns of width l0 from x = 0, the
+    surface the highest particle's centre plus l0/2), for the fluid particles of the materials with `select`
+    (bool per material; `buoyant_weight` (rho_sat - rho_w) |g| per material, N/m^3); zero elsewhere."""
+    n, dim = position.shape
+    out = np.zeros(n)
+    for k in np.flatnonzero(select):
+        sel = np.flatnonzero((material == k) & (kind == FLUID))
+        if sel.size == 0:
+            continue
+        pos = position[sel]
+        cols = np.floor(pos[:, : dim - 1] / l0).astype(np.int64)
+        out[sel] = buoyant_weight[k] * (column_depth(pos[:, dim - 1], cols) + 0.5 * l0)
+    return out
 
 
 def pore_pressure_ratio(u: np.ndarray, sigma0: np.ndarray) -> np.ndarray:
@@ -180,6 +225,12 @@ class Consolidation:
     def __init__(self, case: Case, n0_lap: float, lam: float, re_lap: float, max_iterations: int = 2000):
         self.liquefied = liquefied_materials(case)
         self.cv = np.array([m.rheology.consolidation_coefficient or 0.0 for m in case.materials])  # m^2/s
+        # overburden_response = "undrained": u_e follows the overburden of the current geometry (B = 1)
+        self.undrained = np.array([m.rheology.liquefied and m.rheology.overburden_response == "undrained"
+                                   for m in case.materials])
+        g = math.sqrt(sum(x * x for x in case.gravity))
+        self.buoyant_weight = np.array([(m.density - PORE_WATER_DENSITY) * g for m in case.materials])  # N/m^3
+        self.l0 = case.spacing  # m, column width of the overburden
         self.dim = case.dimension
         self.n0_lap, self.lam, self.re_lap = n0_lap, lam, re_lap  # -, m^2, m
         self.r_drain = DRAIN_DISTANCE * case.spacing  # m
@@ -206,9 +257,19 @@ class Consolidation:
         _fill_rows(pos, material, kind, rows, row_of, start, index, self.re_lap, coef, indptr, cols, vals)
         return sp.csr_matrix((vals, cols, indptr), shape=(m, m)), rows, row_of
 
-    def step(self, pos, material, kind, u, surface, start, index, dt) -> np.ndarray:
+    def loading(self, pos_old, pos_new, material, kind) -> np.ndarray:
+        """(N,) Pa: the change of the overburden stress (:func:`overburden_stress`) from `pos_old` to `pos_new` of
+        the particles of materials with overburden_response = "undrained", zero elsewhere (module docstring)."""
+        return (overburden_stress(pos_new, material, kind, self.undrained, self.buoyant_weight, self.l0)
+                - overburden_stress(pos_old, material, kind, self.undrained, self.buoyant_weight, self.l0))
+
+    def step(self, pos, material, kind, u, surface, start, index, dt, pos_old=None, pos_new=None) -> np.ndarray:
         """u_e (Pa) after one step of dt (s) at positions `pos` with the free-surface flags `surface` and the
-        neighbour list (start, index) at the Laplacian radius or beyond; drained particles get 0."""
+        neighbour list (start, index) at the Laplacian radius or beyond; drained particles get 0. With materials
+        of overburden_response = "undrained", u_e first takes the change of overburden from `pos_old` (x^n) to
+        `pos_new` (x^n+1) (:meth:`loading`)."""
+        if self.undrained.any() and pos_old is not None:
+            u = u + self.loading(pos_old, pos_new, material, kind)
         A, rows, _ = self.matrix(pos, material, kind, surface, start, index, dt)
         out = np.zeros_like(u)
         if rows.size:

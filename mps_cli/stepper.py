@@ -154,7 +154,7 @@ class Stepper:
         # 2. effective viscosity of flow-dependent materials, implicit viscous solve; None (old path) when unused
         self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
         self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
-                                               s.max_iterations, s.linear_solver)
+                                               s.max_iterations, s.linear_solver, s.viscous_tolerance)
                         if s.viscosity_scheme == "implicit" else None)
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
@@ -207,6 +207,7 @@ class Stepper:
     def step(self, p: Particles, dt: float) -> StepInfo:
         c, s = self.c, self.case.solver
         t = time.perf_counter()
+        x_n = p.position  # x^n (correct() makes new arrays): the overburden change of the consolidation
 
         # 1. neighbours at x^n
         start, index, near_s, near_i = self._neighbors(p.position)  # radius re_lap, radius re_n
@@ -289,6 +290,7 @@ class Stepper:
             dilated = None if self.rheology is None else self.rheology.dilated(p.shear_strain, p.material, p.kind)
             if dilated is not None:
                 drained = surface | dilated
-            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, drained, start, index, dt)
+            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, drained, start, index, dt,
+                                                      x_n, p.position)
             self._tick("consolidation", t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))

@@ -60,7 +60,8 @@ scaled matrix
 is symmetric and strictly diagonally dominant with a positive diagonal
 (symmetric positive definite): conjugate gradients (``linsolve.make_solver``:
 AMG-preconditioned, ``"amg"``, when the case's ``solver.linear_solver`` is
-"amg", with its own hierarchy, else Jacobi, ``"cg"``) to a relative residual of ``TOLERANCE``,
+"amg", with its own hierarchy, else Jacobi, ``"cg"``) to a relative residual of ``solver.viscous_tolerance``
+(default ``TOLERANCE``),
 warm-started from u + dt g, one solve per component with the same matrix; a
 solve that does not converge in ``solver.max_iterations`` is repeated with the
 sparse direct solver. Assembled straight into CSR with numba, like
@@ -79,7 +80,7 @@ from .jit import PRANGE
 from .linsolve import make_solver
 from .operators import FLUID, pair_viscosity, distance2, weight
 
-TOLERANCE = 1e-10  # relative residual of each component's solve
+TOLERANCE = 1e-10  # default relative residual of each component's solve (solver.viscous_tolerance)
 SCALE_INVERSE_VISCOSITY, SCALE_DENSITY = 0, 1
 
 
@@ -193,11 +194,12 @@ class ImplicitViscosity:
     """Backward-Euler viscous prediction u*, x* (module docstring)."""
 
     def __init__(self, dim: int, n0_lap: float, lam: float, re_lap: float, visc_mode: int, max_iterations: int = 2000,
-                 linear_solver: str = "cg"):
+                 linear_solver: str = "cg", tolerance: float = TOLERANCE):
         self.coef = 2.0 * dim / (n0_lap * lam)  # 1/m^2
         self.re = re_lap  # m
         self.mode = visc_mode  # 0 particle, 1 arithmetic, 2 harmonic (stepper.VISCOSITY_MODES)
-        self.solver = make_solver("amg" if linear_solver == "amg" else "cg", TOLERANCE, max_iterations)
+        self.tolerance = tolerance  # relative residual of each component (solver.viscous_tolerance)
+        self.solver = make_solver("amg" if linear_solver == "amg" else "cg", tolerance, max_iterations)
         self.max_iterations = max_iterations
         self.iterations = 0  # of the last step, all components
         self.residual = 0.0  # largest relative residual of the last step
@@ -233,8 +235,8 @@ class ImplicitViscosity:
             x0 = np.ascontiguousarray(known[rows, d])
             b = np.ascontiguousarray(rhs[:, d])
             x, it, res = self.solver.solve(A, b, x0)
-            if not (res <= TOLERANCE) or it >= self.max_iterations:
-                x = make_solver("direct", TOLERANCE, 1).solve(A, b, x0)[0]
+            if not (res <= self.tolerance) or it >= self.max_iterations:
+                x = make_solver("direct", self.tolerance, 1).solve(A, b, x0)[0]
                 self.direct_fallbacks += 1
                 res = float(np.linalg.norm(b - A @ x) / max(np.linalg.norm(b), 1e-300))
             self.iterations += int(it)

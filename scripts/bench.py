@@ -11,6 +11,7 @@ Dam-break set-ups of growing size (a water column 0.25 m x 0.5 m in a tank
     python scripts/bench.py --sizes 7k --sim-time 0.5   # fixed simulated time instead of fixed steps
     python scripts/bench.py --json > bench.json   # machine-readable, to compare runs
     python scripts/bench.py --cold-cache          # empty numba cache: measures true compile time
+    python scripts/bench.py --liquefied 1e-10 1e-8 1e-6   # the implicit viscous path at these viscous tolerances
 
 Every set-up runs in its own process, so peak memory (RSS high-water mark)
 is per set-up. Reported per set-up:
@@ -29,6 +30,15 @@ is per set-up. Reported per set-up:
   depends on the other processes).
 
 dt is 2.5e-4 s for the 7k set-up and scales with l0 (same Courant number).
+
+``--liquefied TOL ...``: the implicit viscous path (viscous.py) of
+cases/hamada1998_liquefied.toml in the state of a late run, the sand drained
+(``initial_pore_pressure_ratio = 0``: Mohr-Coulomb viscosities up to the cap
+from the first step), ``--steps`` steps of dt = 1e-3 s after 20 untimed ones,
+once per ``solver.viscous_tolerance``: ms per step and per phase, the viscous
+solve's iterations per step (both components), and the largest difference of
+the sand velocity after the timed steps from the run at the first (tightest)
+tolerance (m/s).
 """
 
 from __future__ import annotations
@@ -167,6 +177,37 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     }
 
 
+def run_liquefied(tolerance: float, steps: int) -> dict:
+    """One --liquefied set-up, in this process (module docstring); returns its figures and the final velocity."""
+    import numpy as np
+
+    from mps_cli.case import load_case
+    from mps_cli.particles import build_particles
+    from mps_cli.stepper import Stepper
+
+    case = load_case(ROOT / "cases" / "hamada1998_liquefied.toml",
+                     ["materials.sand.rheology.initial_pore_pressure_ratio=0.0", f"solver.viscous_tolerance={tolerance!r}"])
+    p = build_particles(case)
+    st = Stepper(case, p)
+    dt = 1e-3
+    for _ in range(20):  # compile or cache load, AMG set-up, pressure and viscosity built up
+        st.step(p, dt)
+    st.timers.clear()
+    iters = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        st.step(p, dt)
+        iters.append(st.viscous.iterations)
+    total = time.perf_counter() - t0
+    sand = p.material == case.material_index("sand")
+    return {"case": "hamada1998_liquefied (drained)", "viscous_tolerance": tolerance, "particles": int(p.n), "dt": dt,
+            "steps": steps, "ms_per_step": 1e3 * total / steps,
+            "ms_per_phase": {k: 1e3 * v / steps for k, v in st.timers.items()},
+            "viscous_iterations_mean": float(np.mean(iters)), "viscous_iterations_max": int(np.max(iters)),
+            "direct_fallbacks": st.viscous.direct_fallbacks,
+            "sand_velocity": p.velocity[sand].tolist()}
+
+
 def run_hamada(env) -> dict:
     """`mps run cases/hamada1998.toml` in a fresh process: wall time with compilation or cache load."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -192,6 +233,14 @@ def run_hamada(env) -> dict:
 
 
 def _print(res: dict):
+    if res.get("case", "").startswith("hamada1998_liquefied"):
+        print(f"{res['case']}, viscous_tolerance {res['viscous_tolerance']:g}: {res['ms_per_step']:.1f} ms/step over "
+              f"{res['steps']} steps (dt {res['dt']:g} s, {res['particles']} particles); viscous iterations per step mean "
+              f"{res['viscous_iterations_mean']:.1f} max {res['viscous_iterations_max']}, direct fallbacks "
+              f"{res['direct_fallbacks']}; sand velocity differs from the first tolerance's by up to "
+              f"{res['velocity_difference_m_s']:.2e} m/s")
+        print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
+        return
     if res.get("case") == "hamada1998":
         print(f"hamada1998: {res['wall_seconds_total']:.1f} s wall ({res['cpu_seconds_total']:.1f} s CPU) for `mps run` "
               f"(compile/cache load and output included), {res['steps']} steps, {res['ms_per_step']:.1f} ms per step in the loop")
@@ -224,9 +273,32 @@ def main(argv=None):
     ap.add_argument("--hamada", action="store_true", help="also time `mps run cases/hamada1998.toml`")
     ap.add_argument("--cold-cache", action="store_true", help="an empty numba cache for every set-up (true compile time)")
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
+    ap.add_argument("--liquefied", nargs="+", type=float, default=None, metavar="TOL",
+                    help="only the implicit viscous path, at these solver.viscous_tolerance values (module docstring)")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
+    ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
     a = ap.parse_args(argv)
 
+    if a.one_liquefied is not None:
+        print(json.dumps(run_liquefied(a.one_liquefied, a.steps)))
+        return 0
+    if a.liquefied:
+        import numpy as np
+
+        results, ref = [], None
+        for tol in a.liquefied:
+            cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps)]
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+            res = json.loads(out.stdout.strip().splitlines()[-1])
+            vel = np.array(res.pop("sand_velocity"))
+            ref = vel if ref is None else ref
+            res["velocity_difference_m_s"] = float(np.abs(vel - ref).max())
+            results.append(res)
+            if not a.json:
+                _print(res)
+        if a.json:
+            print(json.dumps(results, indent=2))
+        return 0
     if a.one is not None:
         print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance, solver_options(a.solver_option))))
         return 0

@@ -9,6 +9,7 @@ initial excess pore pressure u0, has the average degree of consolidation
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import subprocess
@@ -261,3 +262,35 @@ def test_dambreak_is_bit_identical_to_the_run_before_consolidation_existed():
           f"{platform.machine()})")
     assert no_phase
     assert diff == 0.0 if same_machine else diff < 1e-9
+
+
+# ------------------------------------------------------------------ undrained response to the overburden (B = 1)
+def test_overburden_of_the_initial_lattice_is_the_geostatic_stress_and_moves_with_the_particles():
+    """overburden_stress at the initial positions is sigma'_v0 (rho_sat - rho_w) g z to round-off; moving the top
+    particle of one column onto the top of another unloads the first column by rho' g l0 and loads the second by
+    the same (the undrained change of u_e with overburden_response = "undrained", Skempton's B = 1)."""
+    l0 = 0.01
+    case = layer_case(l0, 1e-3, profile="geostatic", water=0.05)
+    case = dataclasses.replace(case, materials=tuple(
+        dataclasses.replace(m, rheology=dataclasses.replace(m.rheology, overburden_response="undrained"))
+        if m.rheology.liquefied else m for m in case.materials))
+    p = build_particles(case)
+    c = Constants.from_case(case)
+    cn = cons.Consolidation(case, c.n0_lap, c.lam, c.re_lap)
+    sand = p.material == 0
+    s = cons.overburden_stress(p.position, p.material, p.kind, cn.undrained, cn.buoyant_weight, l0)
+    assert np.allclose(s[sand], p.effective_stress0[sand], rtol=1e-12, atol=1e-9)
+    assert np.all(s[~sand] == 0.0)
+    x = p.position.copy()
+    col = lambda k: sand & (np.floor(x[:, 0] / l0) == k)  # noqa: E731
+    top3 = np.flatnonzero(col(3))[np.argmax(x[col(3), 1])]
+    moved = x.copy()
+    moved[top3] = [5.5 * l0, H + 0.5 * l0]  # onto column 5
+    du = cn.loading(x, moved, p.material, p.kind)
+    rho_g_l0 = (RHO_SAT - 1000.0) * 9.81 * l0
+    rest3 = col(3) & (np.arange(p.n) != top3)
+    assert np.allclose(du[rest3], -rho_g_l0, rtol=1e-12)
+    assert np.allclose(du[col(5)], rho_g_l0, rtol=1e-12)
+    assert du[top3] == pytest.approx(0.0, abs=1e-9)  # the top of column 3 before, the top of column 5 after
+    others = sand & ~col(3) & ~col(5)
+    assert np.all(du[others] == 0.0) and np.all(du[~sand] == 0.0)
