@@ -294,3 +294,43 @@ def test_overburden_of_the_initial_lattice_is_the_geostatic_stress_and_moves_wit
     assert du[top3] == pytest.approx(0.0, abs=1e-9)  # the top of column 3 before, the top of column 5 after
     others = sand & ~col(3) & ~col(5)
     assert np.all(du[others] == 0.0) and np.all(du[~sand] == 0.0)
+
+
+def _collapsing_block(response, end_time=0.3, dt=5e-4):
+    """A fully liquefied 0.1 m x 0.1 m sand block (no friction angle: it flows with nu = 1e-2 m^2/s) against the wall
+    of a 0.3 m tank, c_v so small (1e-6 m^2/s: c_v t / l0^2 = 0.003) that the block is undrained inside; fixed steps
+    of dt (s). Returns (u_e / overburden stress at the end, particles) over the sand particles never drained
+    (u_e = 0 after some step: on the free surface, which also flickers inside the spreading block)."""
+    raw = {"case": {"name": "block"}, "particles": {"spacing": 0.01}, "physics": {"gravity": [0.0, -9.81]},
+           "materials": {"sand": {"density": RHO_SAT, "kinematic_viscosity": 1e-2, "rheology": {
+               "model": "liquefied", "consolidation_coefficient": 1e-6, "overburden_response": response}}},
+           "fluid": [{"material": "sand", "min": [0.0, 0.0], "max": [0.1, 0.1]}],
+           "tank": {"min": [0.0, 0.0], "max": [0.3, 0.15]},
+           "time": {"end_time": end_time, "step": dt, "output_interval": end_time},
+           "solver": {"linear_solver": "cg"}, "output": {"vtu": False}}
+    case = parse_case(raw, "block")
+    p = build_particles(case)
+    st = Stepper(case, p)
+    sand = (p.material == 0) & (p.kind == 0)
+    never = sand & (p.pore_pressure > 0.0)
+    for _ in range(round(end_time / dt)):
+        st.step(p, dt)
+        never &= p.pore_pressure != 0.0
+    weight_ = (RHO_SAT - 1000.0) * 9.81
+    s = cons.overburden_stress(p.position, p.material, p.kind, np.array([True]), np.array([weight_]), 0.01)
+    return p.pore_pressure[never] / s[never], p
+
+
+def test_undrained_response_keeps_flowing_liquefied_sand_at_the_pore_pressure_of_its_current_depth():
+    """The block spreads to about 2/3 of its height in 0.3 s. With overburden_response = "undrained" (B = 1) its
+    never-drained sand stays fully liquefied with respect to the overburden where it now is: u_e / sigma_v(current)
+    = 1 within 3% (measured 0.991-1.000: the c_v diffusion); with "none" that sand keeps the excess pore pressure of
+    its old depth, above the total overburden it now has (measured: u_e / sigma_v 1.35-7, median 2.0)."""
+    r_undrained, p = _collapsing_block("undrained")
+    height = p.position[p.material == 0, 1].max()
+    r_none, _ = _collapsing_block("none")
+    print(f"block height {height:.3f} m; u_e / sigma_v: undrained {np.percentile(r_undrained, [1, 50, 99])}, "
+          f"none {np.percentile(r_none, [1, 50, 99])}")
+    assert height < 0.075 and r_undrained.size > 30  # it has flowed; 55 of its 100 particles were never drained
+    assert np.all(np.abs(r_undrained - 1.0) <= 0.03)
+    assert np.percentile(r_none, 99) > 1.3
