@@ -34,7 +34,7 @@ dt is 2.5e-4 s for the 7k set-up and scales with l0 (same Courant number).
 ``--liquefied TOL ...``: the implicit viscous path (viscous.py) of
 cases/hamada1998_liquefied.toml in the state of a late run, the sand drained
 (``initial_pore_pressure_ratio = 0``: Mohr-Coulomb viscosities up to the cap
-from the first step), ``--steps`` steps of dt = 1e-3 s after 20 untimed ones,
+from the first step), ``--steps`` steps of dt = 1e-3 s after ``--warmup`` (20) untimed ones,
 once per ``solver.viscous_tolerance``: ms per step and per phase, the viscous
 solve's iterations per step (both components), and the largest difference of
 the sand velocity after the timed steps from the run at the first (tightest)
@@ -177,7 +177,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     }
 
 
-def run_liquefied(tolerance: float, steps: int) -> dict:
+def run_liquefied(tolerance: float, steps: int, warmup: int = 20) -> dict:
     """One --liquefied set-up, in this process (module docstring); returns its figures and the final velocity."""
     import numpy as np
 
@@ -190,7 +190,7 @@ def run_liquefied(tolerance: float, steps: int) -> dict:
     p = build_particles(case)
     st = Stepper(case, p)
     dt = 1e-3
-    for _ in range(20):  # compile or cache load, AMG set-up, pressure and viscosity built up
+    for _ in range(warmup):  # compile or cache load, AMG set-up, pressure and viscosity built up
         st.step(p, dt)
     st.timers.clear()
     iters = []
@@ -275,19 +275,21 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
     ap.add_argument("--liquefied", nargs="+", type=float, default=None, metavar="TOL",
                     help="only the implicit viscous path, at these solver.viscous_tolerance values (module docstring)")
+    ap.add_argument("--warmup", type=int, default=20, help="--liquefied: untimed steps before the timed ones (default 20)")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
     a = ap.parse_args(argv)
 
     if a.one_liquefied is not None:
-        print(json.dumps(run_liquefied(a.one_liquefied, a.steps)))
+        print(json.dumps(run_liquefied(a.one_liquefied, a.steps, a.warmup)))
         return 0
     if a.liquefied:
         import numpy as np
 
         results, ref = [], None
         for tol in a.liquefied:
-            cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps)]
+            cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps),
+                   "--warmup", str(a.warmup)]
             out = subprocess.run(cmd, check=True, capture_output=True, text=True)
             res = json.loads(out.stdout.strip().splitlines()[-1])
             vel = np.array(res.pop("sand_velocity"))

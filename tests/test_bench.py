@@ -18,3 +18,15 @@ def test_bench_runs_and_reports_every_figure():
     assert res["peak_rss_mb"] >= res["baseline_rss_mb"] > 0
     assert set(res["output_ms_per_snapshot"]) == {"hdf5", "vtu"}
     assert res["warmup_seconds"] > 0 and res["warmup_cpu_seconds"] > 0
+
+
+def test_bench_liquefied_reports_the_implicit_viscous_path():
+    """--liquefied: one set-up per viscous tolerance, the first its own reference (difference 0)."""
+    out = subprocess.run([sys.executable, str(BENCH), "--liquefied", "1e-10", "1e-6", "--steps", "2", "--warmup", "1",
+                          "--json"],
+                         check=True, capture_output=True, text=True, timeout=600)
+    ref, loose = json.loads(out.stdout)
+    assert ref["viscous_tolerance"] == 1e-10 and loose["viscous_tolerance"] == 1e-6
+    assert ref["velocity_difference_m_s"] == 0.0 and loose["velocity_difference_m_s"] < 1e-3
+    assert ref["viscous_iterations_mean"] >= loose["viscous_iterations_mean"] > 0
+    assert "explicit" in ref["ms_per_phase"] and ref["ms_per_step"] > 0 and ref["direct_fallbacks"] == 0
