@@ -233,3 +233,31 @@ def test_incomplete_last_snapshot_is_skipped(good_run):
         g["position"] = f["snapshots/000001/position"][()]
     run = load_run(good_run)
     assert list(run.times) == [0.0, 0.5] and run.skipped == ["000002"]
+
+
+def test_slope_windows_script_reads_the_three_windows(tmp_path):
+    """scripts/slope_windows.py on a synthetic profile: 30 deg from x = 0.1 to 0.35 m, 10 deg behind it, A at
+    0.3 m displaced by 0.2 m (flow towards -x). The fixed window 0-0.3 m behind A (x 0.3-0.6) sees mostly the
+    10 deg part, the displaced one (x 0.1-0.4) mostly the 30 deg part, the steepest 0.1 m is the 30 deg part."""
+    post = tmp_path / "run" / "post"
+    post.mkdir(parents=True)
+    x = np.arange(0.01, 1.0, 0.02)
+    t30, t10 = math.tan(math.radians(30.0)), math.tan(math.radians(10.0))
+    h = np.where(x < 0.35, 0.1 + t30 * (x - 0.1), 0.1 + t30 * 0.25 + t10 * (x - 0.35))
+    with (post / "profile.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["x_m", "distance_from_upstream_m", "elevation_m_t=0", "elevation_m_t=2.0"])
+        for xi, hi in zip(x, h):
+            w.writerow([xi, 1.0 - xi, "", hi if xi > 0.1 else ""])
+    (post / "summary.json").write_text(json.dumps({"lateral": {
+        "config": {"boundary_a_m": 0.3, "flow_direction": -1.0},
+        "metrics": [{"time": 2.0, "disp_a": 0.2}]}}))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve().parent.parent / "scripts" / "slope_windows.py"),
+                          str(tmp_path / "run")], check=True, capture_output=True, text=True).stdout
+    t, disp, fixed, displaced, steepest, at = (float(v) for v in out.splitlines()[1].split())
+    assert (t, disp) == (2.0, 0.2)
+    assert 10.0 <= fixed < 16.0 and 25.0 < displaced <= 30.0
+    assert steepest == pytest.approx(30.0, abs=0.05) and 0.1 <= at <= 0.25
+    missing = subprocess.run([sys.executable, str(Path(__file__).resolve().parent.parent / "scripts" / "slope_windows.py"),
+                              str(tmp_path / "none")], capture_output=True, text=True)
+    assert missing.returncode == 2 and "mps postprocess" in missing.stderr and "Traceback" not in missing.stderr
