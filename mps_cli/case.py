@@ -131,7 +131,9 @@ class SolverConfig:
     viscosity_average: str  # "particle" | "arithmetic" | "harmonic"
     density_average: str  # "pairwise" | "particle"
     viscosity_scheme: str = "explicit"  # "explicit" (paper eq. 2) | "implicit" (backward Euler, viscous.py)
-    viscous_pressure: str = "previous"  # implicit: "previous" (last step's pressure gradient in the viscous solve) | "none"
+    # implicit: "previous" (last step's pressure gradient, neighbour-averaged, in the viscous solve), "incremental"
+    # (the same, not averaged: the textbook incremental pressure correction) | "none"
+    viscous_pressure: str = "previous"
     viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
 
 
@@ -205,7 +207,7 @@ PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
 VISCOSITY_SCHEMES = ("explicit", "implicit")
-VISCOUS_PRESSURES = ("previous", "none")
+VISCOUS_PRESSURES = ("previous", "incremental", "none")  # viscous.py: smoothed / raw grad P^n, or none
 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}

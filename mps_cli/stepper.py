@@ -228,11 +228,12 @@ class Stepper:
             u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
         else:  # implicit, with the last step's pressure gradient at x^n in the solve (viscous.py)
             acc_prev = None
-            if s.viscous_pressure == "previous":
+            if s.viscous_pressure in ("previous", "incremental"):
                 acc_prev = op.pressure_acceleration(p.position, p.pressure, p.kind, p.density, near_s, near_i, c.re_n,
                                                     c.n0, self.pairwise, s.gradient_correction, p.free_surface,
                                                     op.CORRECTION_MIN_EIGEN)
-                acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
+                if s.viscous_pressure == "previous":  # neighbour-averaged (viscous.py)
+                    acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
                                                   self.gravity, dt, acc_prev)
         t = self._tick("explicit", t)

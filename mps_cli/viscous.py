@@ -43,8 +43,13 @@ raw, noisy particle gradient the velocity after the correction would carry
 dt (a^{n+1} - a^n), the step-to-step change of the pressure noise, instead of
 dt (a^{n+1} + g); the average keeps the smooth part that carries the weight
 and leaves the noise to the projection as before (a Bingham deposit at rest:
-single particles at 26 mm/s with the raw gradient). With ``"none"`` the solve
-sees u + dt g only (the split of earlier versions).
+single particles at 26 mm/s with the raw gradient). With ``"incremental"``
+the raw gradient is used (no average): the textbook incremental scheme, in
+which the correction applies dt (a^{n+1} - a^n) on top of the viscous solve;
+a particle-scale gradient pattern that persists from step to step (a frozen,
+disordered arrangement of very viscous sand) then cancels, where the average
+lets it through every step (README, Known limitations). With ``"none"`` the
+solve sees u + dt g only (the split of earlier versions).
 
 Boundaries: wall and dummy particles are Dirichlet, u* = their own velocity
 (no slip on the fixed walls, u = 0). With ``viscosity_average = "particle"``

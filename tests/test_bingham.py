@@ -237,11 +237,13 @@ def test_a_very_viscous_still_column_carries_its_weight_by_pressure(tmp_path):
     viscous step diffuses the weight into the no-slip walls before the projection: the bottom pressure is too
     low by more than 10% (at nu = 100 m^2/s it was 8% of rho g h)."""
     ratio, speed = _viscous_column_bottom_pressure(tmp_path, "previous")
+    ratio_inc, speed_inc = _viscous_column_bottom_pressure(tmp_path, "incremental")
     ratio_none, _ = _viscous_column_bottom_pressure(tmp_path, "none")
     print(f"\nviscous still column (nu = 10 m^2/s): bottom pressure / rho g h = {ratio:.4f} with the previous "
-          f"pressure gradient in the viscous solve, {ratio_none:.4f} without; max speed {speed:.2e} m/s")
-    assert abs(ratio - 1.0) <= 0.02
-    assert speed < 1e-3  # m/s: at rest
+          f"pressure gradient in the viscous solve (averaged), {ratio_inc:.4f} with the raw one (incremental), "
+          f"{ratio_none:.4f} without; max speed {speed:.2e} / {speed_inc:.2e} m/s")
+    assert abs(ratio - 1.0) <= 0.02 and abs(ratio_inc - 1.0) <= 0.02
+    assert speed < 1e-3 and speed_inc < 1e-3  # m/s: at rest
     assert ratio_none < 0.9  # the split without it: the walls carry part of the weight
 
 
