@@ -2,6 +2,7 @@
 
     python scripts/pressure_noise.py RUN_DIR [--material water] [--x 0.05 0.15] [--below 0.1]
     python scripts/pressure_noise.py --per-step CASE --end-time 0.45 [--from 0.3] [--set KEY=VALUE] [--flat-sand]
+    python scripts/pressure_noise.py --late RUN_DIR [--steps 100] [--set KEY=VALUE]
 
 For the fluid particles of MATERIAL with x in [X0, X1] and height below BELOW (m), prints per snapshot the
 mean of P - rho_w |g| (s - y), s the highest such particle of the window's column plus l0/2 (the local water
@@ -14,6 +15,12 @@ the mean and standard deviation, the standard deviation of the step-to-step chan
 autocorrelation (white noise: about 0; a slow drift: near 1). --flat-sand (hamada1998 geometry) puts a flat
 sand layer 0.3 m deep under 0.15 m of water over the whole tank: the same tank without flow (use it with
 --material sand; the deviation is then from rho_sand |g| (s - y), whose standard deviation is still the noise).
+
+--late RUN_DIR takes the last complete snapshot of RUN_DIR (as `mps run --resume` restores it), applies the
+--set overrides to its case.toml, runs --steps steps of the snapshot's dt (nothing written) and prints, per
+material over the second half of the steps: the rms of each particle's step-to-step pressure change, the median
+over the particles of their pressure's standard deviation, and the median, 99th percentile and largest speed at
+the end. The per-step noise of a late, nearly still state (README, Known limitations).
 """
 
 from __future__ import annotations
@@ -69,6 +76,46 @@ def per_step(case, k, a, rho_g) -> np.ndarray:
     return np.array(dev)
 
 
+def late(run_dir: Path, overrides: list[str], steps: int) -> int:
+    """--late: the per-step pressure noise of the last snapshot of `run_dir`, per material (module docstring)."""
+    from mps_cli.output.hdf5 import last_resumable, read_state
+    from mps_cli.particles import build_particles
+    from mps_cli.stepper import Stepper
+
+    raw = load_raw(run_dir / "case.toml")
+    case = parse_case(apply_overrides(raw, overrides) if overrides else raw, str(run_dir / "case.toml"))
+    _, last, _ = last_resumable(run_dir / "particles.h5")
+    if last is None:
+        print(f"error: {run_dir / 'particles.h5'}: no complete snapshot", file=sys.stderr)
+        return 1
+    attrs, arr = read_state(run_dir / "particles.h5", last)
+    p = build_particles(case)
+    for k in ("position", "velocity", "pressure", "number_density", "density", "pore_pressure", "shear_strain"):
+        if k in arr and getattr(p, k, None) is not None:
+            setattr(p, k, np.ascontiguousarray(arr[k], dtype=np.float64))
+    p.free_surface = arr["free_surface"].astype(bool)
+    if "effective_viscosity" in arr:
+        p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
+    st, dt = Stepper(case, p), float(attrs["dt"])
+    pressures = []
+    for _ in range(steps):
+        st.step(p, dt)
+        pressures.append(p.pressure.copy())
+    P = np.array(pressures[steps // 2:])
+    speed = np.linalg.norm(p.velocity, axis=1)
+    print(f"{run_dir}: {steps} steps of {dt:.3g} s from t = {float(attrs['time']):g} s"
+          + (f" with {' '.join(overrides)}" if overrides else "") + f"; the last {P.shape[0]}:")
+    for k, m in enumerate(case.materials):
+        sel = (p.kind == 0) & (p.material == k)
+        if not sel.any():
+            continue
+        print(f"  {m.name}: step-to-step pressure change {np.sqrt((np.diff(P[:, sel], axis=0) ** 2).mean()):.0f} Pa rms, "
+              f"median standard deviation {np.median(P[:, sel].std(axis=0)):.0f} Pa; speed median "
+              f"{1e3 * np.median(speed[sel]):.2f}, 99th percentile {1e3 * np.percentile(speed[sel], 99):.2f}, "
+              f"largest {1e3 * speed[sel].max():.2f} mm/s")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, nargs="?", help="a run directory (snapshot mode)")
@@ -81,7 +128,11 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="--per-step: override a case key, as mps run --set")
     ap.add_argument("--flat-sand", action="store_true", help="--per-step: a flat sand layer, no partition")
+    ap.add_argument("--late", type=Path, metavar="RUN_DIR", help="the per-step noise from RUN_DIR's last snapshot")
+    ap.add_argument("--steps", type=int, default=100, help="--late: steps to run (default 100)")
     a = ap.parse_args(argv)
+    if a.late is not None:
+        return late(a.late, a.overrides, a.steps)
     if (a.run_dir is None) == (a.per_step is None):
         print("error: give either RUN_DIR or --per-step CASE", file=sys.stderr)
         return 2
