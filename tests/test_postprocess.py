@@ -261,3 +261,16 @@ def test_slope_windows_script_reads_the_three_windows(tmp_path):
     missing = subprocess.run([sys.executable, str(Path(__file__).resolve().parent.parent / "scripts" / "slope_windows.py"),
                               str(tmp_path / "none")], capture_output=True, text=True)
     assert missing.returncode == 2 and "mps postprocess" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def test_pressure_noise_late_mode_runs_from_the_last_snapshot(tmp_path_factory):
+    """scripts/pressure_noise.py --late RUN_DIR: a few steps from the run's last snapshot, one line per material
+    (a smoke test on the dam-break validation run; the README's figures are from hamada1998_liquefied)."""
+    run = cached_run(tmp_path_factory, CASES / "dambreak.toml", DAMBREAK_VALIDATION)
+    script = Path(__file__).resolve().parent.parent / "scripts" / "pressure_noise.py"
+    out = subprocess.run([sys.executable, str(script), "--late", str(run), "--steps", "4"],
+                         check=True, capture_output=True, text=True).stdout
+    assert "4 steps of" in out and "from t = 0.24 s" in out and "the last 2" in out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith("water:"))
+    rms = float(line.split("change ")[1].split(" Pa")[0])
+    assert 0.0 < rms < 1e4  # Pa: a dam break's pressure changes, and not absurdly
