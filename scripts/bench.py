@@ -260,6 +260,12 @@ def _print(res: dict):
           f"warm-up {res['warmup_seconds']:.1f} s ({res['warmup_cpu_seconds']:.1f} s CPU)")
 
 
+def _child(cmd: list[str], env=None) -> dict:
+    """Run one set-up in a child process (its own peak memory and numba state); its last stdout line, as JSON."""
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", nargs="*", default=["7k"], help=f"set-ups by particle count: {', '.join(SIZES)} (default 7k)")
@@ -290,8 +296,7 @@ def main(argv=None):
         for tol in a.liquefied:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps),
                    "--warmup", str(a.warmup)]
-            out = subprocess.run(cmd, check=True, capture_output=True, text=True)
-            res = json.loads(out.stdout.strip().splitlines()[-1])
+            res = _child(cmd)
             vel = np.array(res.pop("sand_velocity"))
             ref = vel if ref is None else ref
             res["velocity_difference_m_s"] = float(np.abs(vel - ref).max())
@@ -324,8 +329,7 @@ def main(argv=None):
             cmd += ["--tolerance", repr(a.tolerance)]
         for pair in a.solver_option:
             cmd += ["--solver-option", pair]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=child_env())
-        res = json.loads(out.stdout.strip().splitlines()[-1])
+        res = _child(cmd, child_env())
         results.append(res)
         if not a.json:
             _print(res)
