@@ -285,6 +285,13 @@ def main(argv=None):
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
     a = ap.parse_args(argv)
+    results = []
+
+    def add(res: dict):
+        """Keep a set-up's figures, printed at once unless --json (then all together at the end)."""
+        results.append(res)
+        if not a.json:
+            _print(res)
 
     if a.one_liquefied is not None:
         print(json.dumps(run_liquefied(a.one_liquefied, a.steps, a.warmup)))
@@ -292,7 +299,7 @@ def main(argv=None):
     if a.liquefied:
         import numpy as np
 
-        results, ref = [], None
+        ref = None
         for tol in a.liquefied:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps),
                    "--warmup", str(a.warmup)]
@@ -300,9 +307,7 @@ def main(argv=None):
             vel = np.array(res.pop("sand_velocity"))
             ref = vel if ref is None else ref
             res["velocity_difference_m_s"] = float(np.abs(vel - ref).max())
-            results.append(res)
-            if not a.json:
-                _print(res)
+            add(res)
         if a.json:
             print(json.dumps(results, indent=2))
         return 0
@@ -320,7 +325,6 @@ def main(argv=None):
             env["NUMBA_CACHE_DIR"] = caches[-1].name
         return env
     spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s]) for s in a.sizes]
-    results = []
     for l0 in spacings:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver]
         if a.sim_time is not None:
@@ -329,10 +333,7 @@ def main(argv=None):
             cmd += ["--tolerance", repr(a.tolerance)]
         for pair in a.solver_option:
             cmd += ["--solver-option", pair]
-        res = _child(cmd, child_env())
-        results.append(res)
-        if not a.json:
-            _print(res)
+        add(_child(cmd, child_env()))
     if len(results) > 1 and not a.json:
         import math
 
@@ -340,10 +341,7 @@ def main(argv=None):
         k = math.log(r1["ms_per_step"] / r0["ms_per_step"]) / math.log(r1["particles"] / r0["particles"])
         print(f"scaling: time per step ~ N^{k:.2f} from {r0['particles']} to {r1['particles']} particles")
     if a.hamada:
-        res = run_hamada(child_env())
-        results.append(res)
-        if not a.json:
-            _print(res)
+        add(run_hamada(child_env()))
     if a.json:
         print(json.dumps(results, indent=2))
     return 0
