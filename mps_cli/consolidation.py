@@ -231,6 +231,7 @@ class Consolidation:
         g = math.sqrt(sum(x * x for x in case.gravity))
         self.buoyant_weight = np.array([(m.density - PORE_WATER_DENSITY) * g for m in case.materials])  # N/m^3
         self.l0 = case.spacing  # m, column width of the overburden
+        self._overburden = None  # (positions, overburden stress there) of the last loading()
         self.dim = case.dimension
         self.n0_lap, self.lam, self.re_lap = n0_lap, lam, re_lap  # -, m^2, m
         self.r_drain = DRAIN_DISTANCE * case.spacing  # m
@@ -259,9 +260,16 @@ class Consolidation:
 
     def loading(self, pos_old, pos_new, material, kind) -> np.ndarray:
         """(N,) Pa: the change of the overburden stress (:func:`overburden_stress`) from `pos_old` to `pos_new` of
-        the particles of materials with overburden_response = "undrained", zero elsewhere (module docstring)."""
-        return (overburden_stress(pos_new, material, kind, self.undrained, self.buoyant_weight, self.l0)
-                - overburden_stress(pos_old, material, kind, self.undrained, self.buoyant_weight, self.l0))
+        the particles of materials with overburden_response = "undrained", zero elsewhere (module docstring).
+        The stress at `pos_new` is kept with a copy of `pos_new`: when the next step's `pos_old` equals it (the
+        usual case) it is not computed again."""
+        def stress(pos):
+            return overburden_stress(pos, material, kind, self.undrained, self.buoyant_weight, self.l0)
+        kept = self._overburden
+        old = kept[1] if kept is not None and np.array_equal(kept[0], pos_old) else stress(pos_old)
+        new = stress(pos_new)
+        self._overburden = (pos_new.copy(), new)
+        return new - old
 
     def step(self, pos, material, kind, u, surface, start, index, dt, pos_old=None, pos_new=None) -> np.ndarray:
         """u_e (Pa) after one step of dt (s) at positions `pos` with the free-surface flags `surface` and the
