@@ -334,3 +334,17 @@ def test_undrained_response_keeps_flowing_liquefied_sand_at_the_pore_pressure_of
     assert height < 0.075 and r_undrained.size > 30  # it has flowed; 55 of its 100 particles were never drained
     assert np.all(np.abs(r_undrained - 1.0) <= 0.03)
     assert np.percentile(r_none, 99) > 1.3
+
+
+def test_creep_diagnostics_script_reports_each_region(tmp_path):
+    """scripts/creep_diagnostics.py on a short liquefied-layer run: one line per non-empty region (a smoke test;
+    the README's figures are from the 20 s hamada1998_liquefied run)."""
+    run_case(layer_case(0.01, 0.02, end_time=0.01, output_interval=0.005), tmp_path / "run", quiet=True)
+    script = ROOT / "scripts" / "creep_diagnostics.py"
+    out = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--window", "0.005",
+                          "--regions", "0", "0.05", "0.1"], check=True, capture_output=True, text=True).stdout
+    lines = [ln for ln in out.splitlines() if ln.strip().startswith("x ")]
+    assert len(lines) == 2 and all("shear rate" in ln and "over the window" in ln for ln in lines)
+    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--material", "mud"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "--material" in bad.stderr and "Traceback" not in bad.stderr
