@@ -301,6 +301,36 @@ def load_resume_case(run_dir: Path, overrides: list[str], case_file: str | None 
     return new
 
 
+def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particles:
+    """The particles of `case` with the state of snapshot `last` (`arr`, from output.hdf5.read_state) of `h5_path`:
+    positions, velocities, pressure, number density, free surface, density, and where the case has them the pore
+    pressure, effective viscosity and shear strain. RunDirectoryError when the snapshot does not fit the case."""
+    p = build_particles(case)
+    if p.n != len(arr["static_kind"]) or not np.array_equal(p.kind, arr["static_kind"]) \
+            or not np.array_equal(p.material, arr["static_material"]):
+        raise RunDirectoryError(f"{h5_path}: its particles do not match {h5_path.parent / 'case.toml'}; cannot resume")
+    p.position = np.ascontiguousarray(arr["position"], dtype=np.float64)
+    p.velocity = np.ascontiguousarray(arr["velocity"], dtype=np.float64)
+    p.pressure = np.ascontiguousarray(arr["pressure"], dtype=np.float64)
+    p.number_density = np.ascontiguousarray(arr["number_density"], dtype=np.float64)
+    p.free_surface = arr["free_surface"].astype(bool)
+    if "density" in arr:
+        p.density = np.ascontiguousarray(arr["density"], dtype=np.float64)
+    if p.pore_pressure is not None:  # liquefied materials: u_e as written; sigma'_v0 rebuilt from the geometry
+        if "pore_pressure" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no pore_pressure for the liquefied material(s); "
+                                    "cannot resume")
+        p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
+    if "effective_viscosity" in arr:  # yield stress: recomputed from u, x before every viscous solve; restored anyway
+        p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
+    if p.shear_strain is not None:  # yield-stress materials: the accumulated strain is state (solidification)
+        if "shear_strain" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no shear_strain for the yield-stress material(s); "
+                                    "cannot resume")
+        p.shear_strain = np.ascontiguousarray(arr["shear_strain"], dtype=np.float64)
+    return p
+
+
 def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str | None = None, quiet: bool = False,
                command: list[str] | None = None, log=None) -> dict:
     """Continue the run in `run_dir` from its last complete snapshot (status ok or interrupted); returns the manifest.
@@ -343,29 +373,7 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
             f"{case.source}: time.end_time: the run {what} t = {t_last:g} s; allowed: an end time beyond it "
             f"(e.g. --end-time {2 * max(t_last, case.time.output_interval):g})")
 
-    p = build_particles(case)
-    if p.n != len(arr["static_kind"]) or not np.array_equal(p.kind, arr["static_kind"]) \
-            or not np.array_equal(p.material, arr["static_material"]):
-        raise RunDirectoryError(f"{h5_path}: its particles do not match {run_dir / 'case.toml'}; cannot resume")
-    p.position = np.ascontiguousarray(arr["position"], dtype=np.float64)
-    p.velocity = np.ascontiguousarray(arr["velocity"], dtype=np.float64)
-    p.pressure = np.ascontiguousarray(arr["pressure"], dtype=np.float64)
-    p.number_density = np.ascontiguousarray(arr["number_density"], dtype=np.float64)
-    p.free_surface = arr["free_surface"].astype(bool)
-    if "density" in arr:
-        p.density = np.ascontiguousarray(arr["density"], dtype=np.float64)
-    if p.pore_pressure is not None:  # liquefied materials: u_e as written; sigma'_v0 rebuilt from the geometry
-        if "pore_pressure" not in arr:
-            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no pore_pressure for the liquefied material(s); "
-                                    "cannot resume")
-        p.pore_pressure = np.ascontiguousarray(arr["pore_pressure"], dtype=np.float64)
-    if "effective_viscosity" in arr:  # yield stress: recomputed from u, x before every viscous solve; restored anyway
-        p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
-    if p.shear_strain is not None:  # yield-stress materials: the accumulated strain is state (solidification)
-        if "shear_strain" not in arr:
-            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no shear_strain for the yield-stress material(s); "
-                                    "cannot resume")
-        p.shear_strain = np.ascontiguousarray(arr["shear_strain"], dtype=np.float64)
+    p = particles_from_state(case, arr, h5_path, last)
     ref = arr.get("neighbour_reference")
     state = {
         "time": t_last, "step": int(attrs["step"]), "dt": float(attrs.get("dt", case.time.step)),

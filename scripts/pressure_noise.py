@@ -79,7 +79,7 @@ def per_step(case, k, a, rho_g) -> np.ndarray:
 def late(run_dir: Path, overrides: list[str], steps: int) -> int:
     """--late: the per-step pressure noise of the last snapshot of `run_dir`, per material (module docstring)."""
     from mps_cli.output.hdf5 import last_resumable, read_state
-    from mps_cli.particles import build_particles
+    from mps_cli.run import particles_from_state
     from mps_cli.stepper import Stepper
 
     raw = load_raw(run_dir / "case.toml")
@@ -89,13 +89,7 @@ def late(run_dir: Path, overrides: list[str], steps: int) -> int:
         print(f"error: {run_dir / 'particles.h5'}: no complete snapshot", file=sys.stderr)
         return 1
     attrs, arr = read_state(run_dir / "particles.h5", last)
-    p = build_particles(case)
-    for k in ("position", "velocity", "pressure", "number_density", "density", "pore_pressure", "shear_strain"):
-        if k in arr and getattr(p, k, None) is not None:
-            setattr(p, k, np.ascontiguousarray(arr[k], dtype=np.float64))
-    p.free_surface = arr["free_surface"].astype(bool)
-    if "effective_viscosity" in arr:
-        p.viscosity = np.ascontiguousarray(arr["effective_viscosity"], dtype=np.float64)
+    p = particles_from_state(case, arr, run_dir / "particles.h5", last)  # as `mps run --resume` restores it
     st, dt = Stepper(case, p), float(attrs["dt"])
     pressures = []
     for _ in range(steps):
