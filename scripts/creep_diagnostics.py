@@ -2,6 +2,7 @@
 """How the sand of a liquefied run creeps: shear rate and effective stress by region, from two snapshots.
 
     python scripts/creep_diagnostics.py RUN_DIR [--window 1.0] [--material sand] [--regions 0 0.3 0.6 1.0 1.7]
+                                        [--profile DY]
 
 For the fluid particles of MATERIAL more than 3 l0 above the floor, in x-regions between the --regions edges
 (m), at the last snapshot of RUN_DIR and the one --window seconds before it:
@@ -15,6 +16,10 @@ For the fluid particles of MATERIAL more than 3 l0 above the floor, in x-regions
   percentiles of sigma' / sigma'_geo, sigma' = Pbar - rho_w |g| (water_level - z) - u_e as the yield stress
   takes it (rheology.current_effective_stress) and sigma'_geo the overburden of the current geometry
   (consolidation.overburden_stress).
+
+With --profile DY (m), also each region's velocity profile: the mean horizontal velocity over the window
+(mm/s) of the material's particles in bands DY high from the floor up, the bottom particle rows included
+(where the flow slips over the floor, or shears through its depth).
 
 README, Known limitations ("Bingham deposits creep"), quotes it for the 20 s hamada1998_liquefied run.
 """
@@ -44,6 +49,8 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=1.0, help="s between the two snapshots (default 1.0)")
     ap.add_argument("--material", default="sand")
     ap.add_argument("--regions", nargs="+", type=float, default=[0.0, 0.3, 0.6, 1.0, 1.7], help="x edges (m)")
+    ap.add_argument("--profile", type=float, default=None, metavar="DY",
+                    help="also the mean horizontal velocity over the window in height bands DY (m) from the floor")
     a = ap.parse_args(argv)
     case = load_case(a.run_dir / "case.toml")
     names = [m.name for m in case.materials]
@@ -52,6 +59,9 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     k = names.index(a.material)
+    if a.profile is not None and not a.profile > 0:
+        print(f"error: --profile: the band height must be > 0 m, got {a.profile:g}", file=sys.stderr)
+        return 2
     static, snaps = read_snapshots(a.run_dir / "particles.h5",
                                    fields=("position", "velocity", "pressure", "pore_pressure", "effective_viscosity"))
     if len(snaps) < 2:
@@ -90,6 +100,19 @@ def main(argv=None) -> int:
         if ratio is not None:
             line += f"; sigma'/sigma'_geo 5th / 50th percentile {np.percentile(ratio[m], 5):.2f} / {np.median(ratio[m]):.2f}"
         print(line)
+    if a.profile is not None:
+        floor = case.tank.min[-1]
+        every = (kind == 0) & (material == k)
+        print(f"mean horizontal velocity over the window (mm/s) in bands {a.profile:g} m high from the floor up")
+        for lo, hi in zip(a.regions[:-1], a.regions[1:]):
+            m = every & (x[:, 0] >= lo) & (x[:, 0] < hi)
+            if not m.any():
+                continue
+            band = np.floor((x[m, -1] - floor) / a.profile).astype(int)
+            u = v_mean[m, 0]
+            cells = [f"{b * a.profile:.2f}: {1e3 * u[band == b].mean():+.3f}" for b in range(band.min(), band.max() + 1)
+                     if (band == b).any()]
+            print(f"  x {lo:.2f}-{hi:.2f} m  " + "  ".join(cells))
     return 0
 
 

@@ -4,7 +4,8 @@
 
 One row per run: the swept values (one column per --param, repeatable), displacement at boundary A and
 plateau displacement (m) and slope behind A (deg) at each summary time, with --speed the fastest particle of
-the case's [postprocess] material in the last snapshot and the 99th percentile of its particles' speeds (mm/s),
+the case's [postprocess] material in the last snapshot and the 99th percentile of its particles' speeds (mm/s), and the same of
+its particles' mean velocity over the last [postprocess] rest_window (default 1 s; the particle noise averages out),
 status and wall time (s).
 """
 
@@ -37,7 +38,9 @@ def main(argv=None) -> int:
     times = sorted({m.group(1) for k in rows[0] for m in [re.fullmatch(r"disp_a_m_t=(.+)", k)] if m}, key=float)
     cols = [("disp_a_m", "disp. A (m)"), ("plateau_m", "plateau (m)"), ("slope_deg", "slope (deg)")]
     head = ([p.split(".")[-1] for p in params] + [f"{lab} {t} s" for q, lab in cols for t in times]
-            + (["max / 99th-percentile speed at the end (mm/s)"] if a.speed else []) + ["status", "wall (s)"])
+            + (["max / 99th-percentile speed at the end (mm/s)",
+                "max / 99th-percentile mean velocity over the last rest_window at the end (mm/s)"] if a.speed else [])
+            + ["status", "wall (s)"])
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     def key(r):
@@ -52,6 +55,8 @@ def main(argv=None) -> int:
         if a.speed:
             v, v99 = r.get("max_material_speed_m_s_end") or "", r.get("p99_material_speed_m_s_end") or ""
             vals.append((f"{1e3 * float(v):.1f}" if v else "-") + " / " + (f"{1e3 * float(v99):.1f}" if v99 else "-"))
+            v, v99 = r.get("max_material_rate_m_s_end") or "", r.get("p99_material_rate_m_s_end") or ""
+            vals.append((f"{1e3 * float(v):.2f}" if v else "-") + " / " + (f"{1e3 * float(v99):.2f}" if v99 else "-"))
         wall = r.get("wall_seconds") or ""
         print("| " + " | ".join([*(r[p] for p in params), *vals, r.get("status", ""),
                                  f"{float(wall):.0f}" if wall else "-"]) + " |")

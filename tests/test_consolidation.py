@@ -345,6 +345,11 @@ def test_creep_diagnostics_script_reports_each_region(tmp_path):
                           "--regions", "0", "0.05", "0.1"], check=True, capture_output=True, text=True).stdout
     lines = [ln for ln in out.splitlines() if ln.strip().startswith("x ")]
     assert len(lines) == 2 and all("shear rate" in ln and "over the window" in ln for ln in lines)
+    prof = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--window", "0.005",
+                           "--regions", "0", "0.05", "0.1", "--profile", "0.01"], check=True, capture_output=True,
+                          text=True).stdout
+    bands = [ln for ln in prof.split("bands")[1].splitlines()[1:] if ln.strip().startswith("x ")]
+    assert len(bands) == 2 and all("0.00: " in ln for ln in bands)  # from the floor up, the bottom row included
     bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--material", "mud"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "--material" in bad.stderr and "Traceback" not in bad.stderr

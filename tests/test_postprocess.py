@@ -17,7 +17,7 @@ from mps_cli.case import case_to_dict, parse_case
 from mps_cli.cli import main
 from mps_cli.operators import FLUID
 from mps_cli.particles import build_particles
-from mps_cli.postprocess.front import dambreak_errors, generic_curves
+from mps_cli.postprocess.front import dambreak_errors, generic_curves, window_rates
 from mps_cli.postprocess.report import compare_runs, postprocess_run
 from mps_cli.postprocess.rundir import PostprocessError, load_run
 
@@ -112,6 +112,25 @@ def test_planted_20_degree_slope_is_found(tmp_path):
     assert abs(m["slope"] - 20.0) <= 1.0
     assert m["slope_experiment"] == 25.0 and m["slope_diff_experiment"] == pytest.approx(m["slope"] - 25.0)
     assert abs(m["disp_a"]) < 1e-12  # nothing moved horizontally
+
+
+def test_window_rate_separates_oscillation_from_drift():
+    # Two particles sampled every 0.1 s: one oscillates about a fixed place at 0.1 m/s (the particle noise of MPS:
+    # fast at every instant, nowhere in the mean), one drifts at 2 mm/s. Over a 1 s window the first has a mean
+    # velocity of zero (it is back where it was), the second exactly 2 mm/s; none before t = 1 s.
+    times = np.round(np.arange(0.0, 2.01, 0.1), 10)
+    osc = np.stack([0.5 + 0.01 * np.sin(2.0 * np.pi * times / 0.5), np.full_like(times, 0.1)], axis=1)  # period 0.5 s
+    drift = np.stack([0.2 + 2e-3 * times, np.full_like(times, 0.1)], axis=1)
+    frozen_one = np.stack([0.9 - 0.05 * times, np.full_like(times, 0.1)], axis=1)  # fast, but frozen from 1.5 s on
+    position = np.stack([osc, drift, frozen_one], axis=1)  # (S, N, 2)
+    frozen = np.zeros((len(times), 3), dtype=bool)
+    frozen[times >= 1.5, 2] = True
+    vmax, v99, span = window_rates(times, position, np.ones(3, dtype=bool), frozen, 1.0)
+    assert np.isnan(vmax[times < 1.0 - 1e-9]).all()
+    late = times >= 1.5
+    assert vmax[late] == pytest.approx(2e-3, rel=1e-9)  # the drift; the oscillation averages out, the frozen one is left out
+    assert span[late] == pytest.approx(1.0)
+    assert vmax[np.isclose(times, 1.2)] == pytest.approx(0.05)  # still counted before it froze
 
 
 def test_front_of_a_planted_block_is_found(tmp_path):

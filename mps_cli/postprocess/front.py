@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .rundir import PostprocessError
+
 DATA = Path(__file__).resolve().parents[1] / "data"
 
 # reference curves shipped in mps_cli/data: (file, set) -> label
@@ -30,6 +32,7 @@ DAMBREAK_REFERENCES = {
 }
 ERROR_WINDOW = (0.4, 2.5)  # T range of the dam-break front error
 GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (MPS-NOTES)
+REST_WINDOW = 1.0  # s, default window of the mean-velocity ("displacement rate") curves
 
 
 def front_position(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, band: float = 3.0, gap: float = 2.0) -> float:
@@ -59,10 +62,38 @@ def column_height(x: np.ndarray, y: np.ndarray, l0: float, wall: float, floor: f
     return float(y[near].max() + 0.5 * l0 - floor) if near.any() else 0.0
 
 
-def generic_curves(run, material: str | None = None, direction: float | None = None) -> dict[str, np.ndarray]:
+def window_rates(times: np.ndarray, position: np.ndarray, mask: np.ndarray, frozen: np.ndarray,
+                 window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean velocity of each particle over the last `window` seconds, |x(t) - x(t - W')| / W' (m/s), with W' the
+    span back to the latest snapshot at least `window` before t: the max and the 99th percentile over the particles
+    in `mask` (not frozen at either end) per snapshot, NaN where no snapshot lies `window` back; and W' (s).
+
+    A particle that only oscillates about a fixed place (the particle-scale noise of MPS) has a small mean velocity
+    however fast it moves at an instant, so this is how fast the material still moves, where the instantaneous
+    speed is how fast its fastest particle jiggles."""
+    n = len(times)
+    vmax, v99, span = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    for i in range(n):
+        back = np.nonzero(times <= times[i] - window * (1.0 - 1e-9))[0]
+        if back.size == 0:
+            continue
+        j = back[-1]
+        m = mask & ~frozen[i] & ~frozen[j]
+        if not m.any():
+            continue
+        dt = float(times[i] - times[j])
+        r = np.sqrt(((position[i][m] - position[j][m]) ** 2).sum(axis=1)) / dt
+        vmax[i], v99[i], span[i] = float(r.max()), float(np.percentile(r, 99.0)), dt
+    return vmax, v99, span
+
+
+def generic_curves(run, material: str | None = None, direction: float | None = None,
+                   window: float | None = None) -> dict[str, np.ndarray]:
     """Curves against time for any run: front (m), column height (m), kinetic energy, max speed (m/s) of all fluid
     particles and of the [postprocess] material's (max_speed_material; all fluid without one), and that material's
     99th-percentile speed (p99_speed_material, m/s: MPS particle noise aside, how fast the bulk still moves).
+    The same material's mean velocity over the last `window` s (default [postprocess] rest_window, else
+    ``REST_WINDOW``): max_rate_material and p99_rate_material (m/s, :func:`window_rates`), NaN before t = window.
 
     Kinetic energy sum(rho l0^d |u|^2 / 2) of the fluid particles (J per metre of depth in 2D).
     Particles the run froze (left the domain) are left out.
@@ -92,9 +123,16 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
         um = (u[m] ** 2).sum(axis=1)
         vmat.append(float(np.sqrt(um.max())) if um.size else 0.0)
         v99.append(float(np.sqrt(np.percentile(um, 99.0))) if um.size else 0.0)
+    if window is None:
+        window = pp.get("rest_window", REST_WINDOW)
+        if isinstance(window, bool) or not isinstance(window, (int, float)) or not window > 0:
+            raise PostprocessError(f"{run.path / 'case.toml'}: postprocess.rest_window must be a time > 0 s, got {window!r}")
+    window = float(window)
+    rmax, r99, _ = window_rates(run.times, run.position, mask & fluid, run.frozen, window)
     out = {"time": run.times.copy(), "front": np.array(front), "column_height": np.array(height),
            "kinetic_energy": np.array(ke), "max_speed": np.array(vmax), "max_speed_material": np.array(vmat),
-           "p99_speed_material": np.array(v99)}
+           "p99_speed_material": np.array(v99), "max_rate_material": rmax, "p99_rate_material": r99,
+           "rate_window": window}
     L = case.reference.get("column_width")
     if L:
         g = math.sqrt(sum(c * c for c in case.gravity))

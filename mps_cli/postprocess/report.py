@@ -92,11 +92,17 @@ def summary_of(run: Run, indices: list[int], a: dict) -> dict:
             "kinetic_energy_end": _num(c["kinetic_energy"][-1]), "max_speed_m_s_max": _num(c["max_speed"].max()),
             "max_material_speed_m_s_end": _num(c["max_speed_material"][-1]),
             "p99_material_speed_m_s_end": _num(c["p99_speed_material"][-1]),
+            "max_material_rate_m_s_end": _num(c["max_rate_material"][-1]),
+            "p99_material_rate_m_s_end": _num(c["p99_rate_material"][-1]),
+            "rate_window_s": c["rate_window"],
             "definitions": "front: most advanced particle attached to the bulk within 3 l0 of the floor, + l0/2; "
                            "column height: highest particle within 2 l0 of the wall behind, + l0/2; "
                            "kinetic energy: sum rho l0^d |u|^2 / 2 of the fluid (J/m in 2D); "
                            "max material speed: fastest particle of the [postprocess] material in the last snapshot; "
-                           "p99 material speed: the 99th percentile of that material's particle speeds there",
+                           "p99 material speed: the 99th percentile of that material's particle speeds there; "
+                           "material rate: |x(t) - x(t - W)| / W of each particle of that material, W = rate_window_s "
+                           "(the mean velocity over the last W s: the particle noise averages out), max and 99th "
+                           "percentile at the end",
         },
     }
     if a["dambreak"] is not None:
@@ -145,6 +151,10 @@ def table(summary: dict) -> str:
                  f"column height {g['column_height_m_end']:.4f} m, max speed over the run {g['max_speed_m_s_max']:.3f} m/s, "
                  f"fastest particle of the [postprocess] material at the end {g['max_material_speed_m_s_end'] * 1e3:.2f} mm/s "
                  f"(99th percentile {g['p99_material_speed_m_s_end'] * 1e3:.2f} mm/s)")
+    if g.get("max_material_rate_m_s_end") is not None:
+        lines.append(f"mean velocity of that material over the last {g['rate_window_s']:g} s: fastest particle "
+                     f"{g['max_material_rate_m_s_end'] * 1e3:.2f} mm/s (99th percentile "
+                     f"{g['p99_material_rate_m_s_end'] * 1e3:.2f} mm/s)")
     d = summary.get("dambreak")
     if d:
         lines.append(f"dam-break front, mean |dZ|/Z over T in {d['window_T']}: Martin & Moyce {d['error_martin_moyce']:.3f} "
@@ -169,10 +179,11 @@ def postprocess_run(run_dir, times: list[float] | None = None, out=None, colouri
     a = analyse_run(run, indices)
     c = a["curves"]
     keys = [k for k in ("time", "front", "column_height", "kinetic_energy", "max_speed", "max_speed_material",
-                        "p99_speed_material", "T", "Z", "H_over_L") if k in c]
+                        "p99_speed_material", "max_rate_material", "p99_rate_material", "T", "Z", "H_over_L") if k in c]
     names = {"time": "time_s", "front": "front_m", "column_height": "column_height_m", "kinetic_energy": "kinetic_energy_J",
              "max_speed": "max_speed_m_s", "max_speed_material": "max_material_speed_m_s",
-             "p99_speed_material": "p99_material_speed_m_s", "T": "T", "Z": "Z", "H_over_L": "H_over_L"}
+             "p99_speed_material": "p99_material_speed_m_s", "max_rate_material": "max_material_rate_m_s",
+             "p99_rate_material": "p99_material_rate_m_s", "T": "T", "Z": "Z", "H_over_L": "H_over_L"}
     _write_csv(out / "curves.csv", [names[k] for k in keys], [c[k] for k in keys])
     title = run.case.name if run.path.name == run.case.name else f"{run.case.name} (run {run.path.name})"
     if plots:
@@ -304,7 +315,9 @@ def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=prin
         row.update({"front_m_end": _num(c["front"][-1]), "column_height_m_end": _num(c["column_height"][-1]),
                     "max_speed_m_s_max": _num(c["max_speed"].max()),
                     "max_material_speed_m_s_end": _num(c["max_speed_material"][-1]),
-                    "p99_material_speed_m_s_end": _num(c["p99_speed_material"][-1])})
+                    "p99_material_speed_m_s_end": _num(c["p99_speed_material"][-1]),
+                    "max_material_rate_m_s_end": _num(c["max_rate_material"][-1]),
+                    "p99_material_rate_m_s_end": _num(c["p99_rate_material"][-1])})
         if a["dambreak"] is not None:
             row.update({k: _num(v) for k, v in a["dambreak"].items()})
         rows.append(row)
