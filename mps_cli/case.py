@@ -135,6 +135,9 @@ class SolverConfig:
     # (the same, not averaged: the textbook incremental pressure correction) | "none"
     viscous_pressure: str = "previous"
     viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
+    # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
+    # of the yield-stress law is taken from (rheology.py); 0: the instantaneous velocity
+    shear_rate_filter: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -259,6 +262,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES),
         # implicit viscous solve: relative residual of each velocity component (README, Performance)
         "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1)),
+        # yield-stress materials: time constant (s) of the filtered velocity of the shear rate (rheology.py); 0: off
+        "shear_rate_filter": Key("float", 0.0, non_negative),
     },
     "output": {
         "vtu": Key("bool", True),

@@ -37,6 +37,9 @@ class Particles:
     effective_stress0: np.ndarray | None = None
     # yield-stress materials only (rheology.py), else None: accumulated shear strain (N,), dimensionless
     shear_strain: np.ndarray | None = None
+    # yield-stress materials with solver.shear_rate_filter > 0 only, else None: the low-pass filtered velocity
+    # (N, dim) m/s that the shear rate is taken from (rheology.filter_velocity)
+    filtered_velocity: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -126,6 +129,8 @@ def build_particles(case: Case) -> Particles:
         pore_pressure=u0,
         effective_stress0=sigma0,
         shear_strain=np.zeros(n) if rheology.active(case) else None,
+        filtered_velocity=(np.zeros((n, case.dimension)) if rheology.active(case) and case.solver.shear_rate_filter > 0
+                           else None),
     )
 
 

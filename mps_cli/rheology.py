@@ -77,6 +77,22 @@ velocity field; at the free surface, where the lattice is half empty, it
 underestimates gamma_dot (a higher viscosity there: the surface of a Bingham
 flow is a plug anyway).
 
+Filtered shear rate (``solver.shear_rate_filter`` T_f > 0, s). MPS particle
+velocities carry a fluctuation from the pressure noise: at rest each particle
+jiggles about its place (cases/liquefied_still_bed.toml). Taken into
+gamma_dot, that jiggle keeps a yield-stress material yielded everywhere, at
+nu_eff ~ tau_y / (rho gamma_dot_noise), and a yielded material flows under any
+stress, however far below tau_y its mean is. With T_f > 0 the law takes its
+shear rate from the velocity low-pass filtered along each particle's path,
+
+    ubar_i^n = ubar_i^(n-1) + (1 - exp(-dt / T_f)) (u_i^n - ubar_i^(n-1)),   ubar^0 = u^0
+
+(an exponential moving average over the last ~T_f seconds, exact for any dt
+sequence): a steady flow keeps its shear rate after ~T_f, a zero-mean
+oscillation of period P << T_f is cut by about P / (2 pi T_f). The shear strain
+of solidification accumulates the filtered rate too. ubar is state, written to
+the snapshots (``filtered_velocity``) and restored by ``--resume``.
+
 Kernels take arrays and scalars only (per-material parameters as arrays
 indexed by the particle's material), and write only their own particle.
 """
@@ -171,6 +187,12 @@ def shear_rate(pos, vel, kind, start, index, re, n0, min_eigen):
                 s += dab * dab
         out[i] = math.sqrt(2.0 * s)
     return out
+
+
+def filter_velocity(filtered: np.ndarray, velocity: np.ndarray, dt: float, t_f: float) -> np.ndarray:
+    """The low-pass filtered velocity after a step of dt (s): ubar + (1 - exp(-dt/t_f)) (u - ubar), (N, dim) m/s
+    (module docstring, "Filtered shear rate"); t_f > 0 s."""
+    return filtered + (-math.expm1(-dt / t_f)) * (velocity - filtered)
 
 
 @njit(cache=True, inline="always")

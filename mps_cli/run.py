@@ -328,6 +328,11 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no shear_strain for the yield-stress material(s); "
                                     "cannot resume")
         p.shear_strain = np.ascontiguousarray(arr["shear_strain"], dtype=np.float64)
+    if p.filtered_velocity is not None:  # solver.shear_rate_filter > 0: the filtered velocity is state
+        if "filtered_velocity" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no filtered_velocity for solver.shear_rate_filter; "
+                                    "cannot resume")
+        p.filtered_velocity = np.ascontiguousarray(arr["filtered_velocity"], dtype=np.float64)
     return p
 
 

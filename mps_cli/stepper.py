@@ -161,6 +161,8 @@ class Stepper:
                               if cons.active(case) else None)
         if self.rheology is not None and particles.shear_strain is None:  # particles not from build_particles
             particles.shear_strain = np.zeros(particles.n)
+        if self.rheology is not None and s.shear_rate_filter > 0 and particles.filtered_velocity is None:
+            particles.filtered_velocity = particles.velocity.copy()
         if self.consolidation is not None and particles.pore_pressure is None:  # particles not from build_particles
             particles.pore_pressure, particles.effective_stress0 = cons.initial_state(
                 case, particles.position, particles.material, particles.kind)
@@ -216,7 +218,11 @@ class Stepper:
         # 2-3. viscosity and gravity, prediction (paper eq. 2; implicit: viscous.py)
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
         if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
-            p.viscosity = self.rheology.viscosity(p.position, p.velocity, p.kind, p.material, p.viscosity, near_s, near_i,
+            u_rate = p.velocity
+            if p.filtered_velocity is not None:  # solver.shear_rate_filter: from the filtered velocity (rheology.py)
+                p.filtered_velocity = rheo.filter_velocity(p.filtered_velocity, p.velocity, dt, s.shear_rate_filter)
+                u_rate = p.filtered_velocity
+            p.viscosity = self.rheology.viscosity(p.position, u_rate, p.kind, p.material, p.viscosity, near_s, near_i,
                                                   start, index, p.pore_pressure, p.effective_stress0, p.shear_strain,
                                                   p.pressure)
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)

@@ -322,9 +322,10 @@ def test_implicit_scheme_drops_the_viscous_time_step_limit():
 
 
 # ------------------------------------------------------------------ output and resume
-def _tiny(end_time, vtu=True, solver="cg"):
+def _tiny(end_time, vtu=True, solver="cg", **solver_keys):
     raw = _slump_raw()
     raw["solver"]["linear_solver"] = solver
+    raw["solver"].update(solver_keys)
     raw["fluid"][0]["max"] = [0.05, 0.08]
     raw["tank"]["max"] = [0.2, 0.1]
     raw["time"].update(end_time=end_time, output_interval=0.01)
@@ -359,6 +360,42 @@ def test_effective_viscosity_is_written_and_a_resumed_run_is_exact(tmp_path, sol
 
     export_vtu(tmp_path / "full", tmp_path / "exported")  # `mps export` writes it too
     assert np.array_equal(meshio.read(tmp_path / "exported" / "bingham_slump_000004.vtu").point_data["effective_viscosity"], nu)
+
+
+def test_filtered_velocity_is_an_exact_exponential_low_pass():
+    """rheology.filter_velocity (solver.shear_rate_filter): a steady velocity is reached as 1 - exp(-t/T_f) whatever
+    the steps; a velocity that flips sign every step (the particle jiggle of MPS) is cut to a / (2 - a) of its
+    amplitude, a = 1 - exp(-dt/T_f): 1% at T_f = 50 dt."""
+    u = np.array([[2.0, -1.0]])
+    one = rheo.filter_velocity(np.zeros_like(u), u, 0.3, 0.5)
+    two = rheo.filter_velocity(rheo.filter_velocity(np.zeros_like(u), u, 0.1, 0.5), u, 0.2, 0.5)
+    assert np.allclose(one, u * (1.0 - math.exp(-0.6)), rtol=1e-14) and np.allclose(two, one, rtol=1e-14)
+    dt, t_f = 1e-3, 0.05
+    ub = np.zeros((1, 2))
+    for k in range(2000):
+        ub = rheo.filter_velocity(ub, (-1.0) ** k * u, dt, t_f)
+    a = -math.expm1(-dt / t_f)
+    assert np.allclose(np.abs(ub), a / (2.0 - a) * np.abs(u), rtol=1e-6)
+    assert np.all(np.abs(ub) < 0.011 * np.abs(u))
+
+
+def test_filtered_velocity_is_written_and_a_resumed_run_is_exact(tmp_path):
+    """With solver.shear_rate_filter the filtered velocity is state: written to the HDF5 snapshots, restored by
+    --resume (a run to T/2 resumed to T equals a run to T bit for bit), and the viscosity follows it (it differs
+    from the unfiltered run's)."""
+    run_case(_tiny(0.04, vtu=False, shear_rate_filter=0.01), tmp_path / "full", quiet=True)
+    run_case(_tiny(0.02, vtu=False, shear_rate_filter=0.01), tmp_path / "half", quiet=True)
+    run_case(_tiny(0.04, vtu=False), tmp_path / "plain", quiet=True)
+    assert resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)["completed"]
+    with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b, \
+            h5py.File(tmp_path / "plain" / "particles.h5") as c:
+        for name in a["snapshots"]:
+            for k in ("position", "velocity", "effective_viscosity", "filtered_velocity"):
+                assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
+        assert "filtered_velocity" not in c["snapshots/000004"]
+        ub, u = a["snapshots/000004/filtered_velocity"][()], a["snapshots/000004/velocity"][()]
+        assert np.abs(ub).max() > 0.0 and not np.array_equal(ub, u)
+        assert not np.array_equal(a["snapshots/000004/effective_viscosity"][()], c["snapshots/000004/effective_viscosity"][()])
 
 
 def test_newtonian_runs_write_no_effective_viscosity(tmp_path):

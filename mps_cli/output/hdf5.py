@@ -23,6 +23,8 @@ Layout (documented in the README; fields may be added, never renamed)::
                                        rheology.py)
         shear_strain      (N,)         accumulated shear strain sum gamma_dot dt (solidification at
                                        critical_shear_strain); same condition as effective_viscosity
+        filtered_velocity (N, dim)     m/s, the low-pass filtered velocity of the shear rate
+                                       (solver.shear_rate_filter > 0 with a yield-stress material only)
 
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
@@ -95,6 +97,8 @@ class HDF5Writer:
                 g.create_dataset("effective_viscosity", data=particles.viscosity, **self.opts)
             if particles.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
                 g.create_dataset("shear_strain", data=particles.shear_strain, **self.opts)
+            if particles.filtered_velocity is not None:  # solver.shear_rate_filter > 0 (rheology.py)
+                g.create_dataset("filtered_velocity", data=particles.filtered_velocity, **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name
