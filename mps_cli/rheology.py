@@ -89,9 +89,12 @@ shear rate from the velocity low-pass filtered along each particle's path,
 
 (an exponential moving average over the last ~T_f seconds, exact for any dt
 sequence): a steady flow keeps its shear rate after ~T_f, a zero-mean
-oscillation of period P << T_f is cut by about P / (2 pi T_f). The shear strain
-of solidification accumulates the filtered rate too. ubar is state, written to
-the snapshots (``filtered_velocity``) and restored by ``--resume``.
+oscillation of period P << T_f is cut by about P / (2 pi T_f). (Taking the
+smaller of the filtered and the instantaneous rate instead, so that a
+decelerating flow would not remember its faster past, stops a Bingham slump
+short and thick, 12-14% above Liu & Mei's profile: README, Method.) The shear
+strain of solidification accumulates the filtered rate too. ubar is state, written to the
+snapshots (``filtered_velocity``) and restored by ``--resume``.
 
 Kernels take arrays and scalars only (per-material parameters as arrays
 indexed by the particle's material), and write only their own particle.
@@ -357,7 +360,7 @@ class Rheology:
         the Bingham law for bingham particles and for liquefied ones with a friction angle (yield stress from
         `pore_pressure` u_e and `stress0` sigma'_v0, Pa, or the last step's `pressure` (Pa) where the effective stress
         is the current one, :meth:`yield_stress`), `nu` for other fluid particles, and :func:`wall_viscosity` for
-        walls."""
+        walls. `vel` is the low-pass filtered velocity with solver.shear_rate_filter (module docstring)."""
         self.gamma = shear_rate(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
         current = None
         if pressure is not None and self.current.any():

@@ -437,10 +437,17 @@ def liu_mei(x, x_n, tau_y, rho, g):
     return np.sqrt(np.maximum(2.0 * tau_y * (x_n - x) / (rho * g), 0.0))
 
 
-def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path):
+@pytest.mark.parametrize("overrides, front_limit", [
+    ([], 1.0),
+    # the filtered shear rate (solver.shear_rate_filter, rheology.py): measured 4.3% and 0.8 mm of front motion in
+    # the last second (unfiltered: 5.8%, 6.8 mm), so it must stop to within 0.2 l0
+    (["solver.shear_rate_filter=0.25"], 0.2),
+], ids=["instantaneous", "filtered"])
+def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path, overrides, front_limit):
     """cases/bingham_slump.toml: the deposit's surface, in 5-column bins over the middle half of the deposit
-    [0.25, 0.75] x_N, within 10% of Liu & Mei's h(x) with x_N the simulated front, and the flow stopped."""
-    case = load_case(CASES / "bingham_slump.toml")
+    [0.25, 0.75] x_N, within 10% of Liu & Mei's h(x) with x_N the simulated front, and the flow stopped (the
+    front particle moves less than front_limit l0 in the last second)."""
+    case = load_case(CASES / "bingham_slump.toml", overrides)
     m = run_case(case, tmp_path / "run", quiet=True)
     static, snaps = read_snapshots(tmp_path / "run" / "particles.h5", fields=("position", "velocity"))
     fluid = static["kind"] == 0
@@ -468,7 +475,7 @@ def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path):
     assert mid.sum() >= 6
     assert np.abs(err[mid]).max() <= HEIGHT_TOLERANCE, err[mid]
     assert max(speeds) < STOPPED_SPEED
-    assert front(last["position"][fluid], l0) - front_1s[0] < l0  # less than one particle spacing in the last second
+    assert front(last["position"][fluid], l0) - front_1s[0] < front_limit * l0  # in the last second
 
 
 # ------------------------------------------------------------------ liquefied: Mohr-Coulomb yield from effective stress
