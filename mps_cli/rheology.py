@@ -93,8 +93,8 @@ oscillation of period P << T_f is cut by about P / (2 pi T_f). (Taking the
 smaller of the filtered and the instantaneous rate instead, so that a
 decelerating flow would not remember its faster past, stops a Bingham slump
 short and thick, 12-14% above Liu & Mei's profile: README, Method.) The shear
-strain of solidification accumulates the filtered rate too. ubar is state, written to the
-snapshots (``filtered_velocity``) and restored by ``--resume``.
+strain of solidification accumulates the filtered rate too. ubar is state,
+written to the snapshots (``filtered_velocity``) and restored by ``--resume``.
 
 Kernels take arrays and scalars only (per-material parameters as arrays
 indexed by the particle's material), and write only their own particle.

@@ -304,7 +304,7 @@ def load_resume_case(run_dir: Path, overrides: list[str], case_file: str | None 
 def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particles:
     """The particles of `case` with the state of snapshot `last` (`arr`, from output.hdf5.read_state) of `h5_path`:
     positions, velocities, pressure, number density, free surface, density, and where the case has them the pore
-    pressure, effective viscosity and shear strain. RunDirectoryError when the snapshot does not fit the case."""
+    pressure, effective viscosity, shear strain and filtered velocity. RunDirectoryError when the snapshot does not fit the case."""
     p = build_particles(case)
     if p.n != len(arr["static_kind"]) or not np.array_equal(p.kind, arr["static_kind"]) \
             or not np.array_equal(p.material, arr["static_material"]):

@@ -73,11 +73,10 @@ def window_rates(times: np.ndarray, position: np.ndarray, mask: np.ndarray, froz
     speed is how fast its fastest particle jiggles."""
     n = len(times)
     vmax, v99, span = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    for i in range(n):
-        back = np.nonzero(times <= times[i] - window * (1.0 - 1e-9))[0]
-        if back.size == 0:
+    back = np.searchsorted(times, times - window * (1.0 - 1e-9), side="right") - 1  # latest snapshot W back
+    for i, j in enumerate(back):
+        if j < 0:
             continue
-        j = back[-1]
         m = mask & ~frozen[i] & ~frozen[j]
         if not m.any():
             continue
