@@ -293,3 +293,28 @@ def test_pressure_noise_late_mode_runs_from_the_last_snapshot(tmp_path_factory):
     line = next(ln for ln in out.splitlines() if ln.strip().startswith("water:"))
     rms = float(line.split("change ")[1].split(" Pa")[0])
     assert 0.0 < rms < 1e4  # Pa: a dam break's pressure changes, and not absurdly
+
+
+def test_liquefied_tradeoff_script_fits_and_counts(tmp_path):
+    """scripts/liquefied_tradeoff.py on three synthetic post-processed runs on the line disp_a = 0.3 - 0.004 slope:
+    the least-squares line is that line (0.200 m at 25 deg), one point (24 deg, 0.204 m) lies outside the disp_a
+    band (0.22-0.30 m) and none inside both; a run without the asked time is a one-line error, exit 2."""
+    runs = []
+    for k, s in enumerate([5.0, 10.0, 24.0]):
+        post = tmp_path / f"r{k}" / "post"
+        post.mkdir(parents=True)
+        (post / "summary.json").write_text(json.dumps({"lateral": {"metrics": [
+            {"time": 10.0, "disp_a": 0.3 - 0.004 * s, "slope": s, "plateau": 0.01}]}}))
+        runs.append(str(post.parent))
+    script = Path(__file__).resolve().parent.parent / "scripts" / "liquefied_tradeoff.py"
+    png = tmp_path / "t.png"
+    out = subprocess.run([sys.executable, str(script), *runs, "--record", "none", "--out", str(png)],
+                         check=True, capture_output=True, text=True).stdout
+    assert "disp_a = 0.300 -0.0040 slope" in out and "at 25 deg it gives 0.200 m" in out
+    assert "points inside both bands: 0 of 3" in out and png.stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, str(script), runs[0], "--record", "none", "--time", "2", "--out", str(png)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "no metrics at t = 2 s" in bad.stderr and "Traceback" not in bad.stderr
+    record = subprocess.run([sys.executable, str(script), "--out", str(png)], check=True, capture_output=True,
+                            text=True).stdout  # the project's record of measured variants reads
+    assert "the case: (none)" in record
