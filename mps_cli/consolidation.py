@@ -111,24 +111,19 @@ def column_depth(vertical: np.ndarray, bins: np.ndarray) -> np.ndarray:
 
 
 def initial_state(case: Case, position: np.ndarray, material: np.ndarray, kind: np.ndarray):
-    """(u_e0, sigma'_v0), each (N,) Pa, zero outside the liquefied materials; see the module docstring."""
-    n, dim = position.shape
-    l0 = case.spacing
+    """(u_e0, sigma'_v0), each (N,) Pa, zero outside the liquefied materials; see the module docstring.
+    sigma'_v0 is :func:`overburden_stress` of the initial geometry."""
     g = math.sqrt(sum(x * x for x in case.gravity))
-    u0, sigma0 = np.zeros(n), np.zeros(n)
-    for k, m in enumerate(case.materials):
-        if not m.rheology.liquefied:
-            continue
+    liquefied = np.array([m.rheology.liquefied for m in case.materials])
+    weight = np.array([(m.density - PORE_WATER_DENSITY) * g for m in case.materials])  # N/m^3
+    sigma0 = overburden_stress(position, material, kind, liquefied, weight, case.spacing)
+    u0 = np.zeros_like(sigma0)
+    for k in np.flatnonzero(liquefied):
         sel = np.flatnonzero((material == k) & (kind == FLUID))
         if sel.size == 0:
             continue
-        pos = position[sel]
-        horizontal, vertical = pos[:, : dim - 1], pos[:, dim - 1]
-        cols = np.rint((horizontal - horizontal.min(axis=0)) / l0).astype(np.int64)  # column of each particle
-        depth = column_depth(vertical, cols) + 0.5 * l0  # m below the material's surface in the column
-        s = (m.density - PORE_WATER_DENSITY) * g * depth
-        sigma0[sel] = s
-        r = m.rheology
+        r = case.materials[k].rheology
+        s = sigma0[sel]
         u0[sel] = r.initial_pore_pressure_ratio * (s.max() if r.initial_pore_pressure == "uniform" else s)
     return u0, sigma0
 
