@@ -318,3 +318,27 @@ def test_liquefied_tradeoff_script_fits_and_counts(tmp_path):
     record = subprocess.run([sys.executable, str(script), "--out", str(png)], check=True, capture_output=True,
                             text=True).stdout  # the project's record of measured variants reads
     assert "the case: (none)" in record
+
+
+def test_rest_noise_script_ranges_and_medians(tmp_path):
+    """scripts/rest_noise.py on a synthetic curves.csv: speeds of k mm/s at t = k * 0.5 s (k = 0..6); over
+    1-2 s (k = 2, 3, 4) the fastest is 2.00-4.00 (3.00) mm/s, and the mean-velocity columns, empty before 1 s,
+    are read where given; a span without snapshots is a one-line error, exit 2."""
+    post = tmp_path / "run" / "post"
+    post.mkdir(parents=True)
+    cols = ["time_s", "max_material_speed_m_s", "p99_material_speed_m_s", "max_material_rate_m_s",
+            "p99_material_rate_m_s"]
+    with (post / "curves.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for k in range(7):
+            v = k * 1e-3
+            w.writerow([k * 0.5, v, v / 2, "" if k < 2 else v / 4, "" if k < 2 else v / 5])
+    script = Path(__file__).resolve().parent.parent / "scripts" / "rest_noise.py"
+    out = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--from", "1", "--to", "2"],
+                         check=True, capture_output=True, text=True).stdout
+    assert "3 snapshots; fastest 2.00-4.00 (3.00); p99 1.00-2.00 (1.50)" in out
+    assert "mean-velocity fastest 0.50-1.00 (0.75); mean-velocity p99 0.40-0.80 (0.60)" in out
+    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--from", "5"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "no snapshot between 5 and inf s" in bad.stderr and "Traceback" not in bad.stderr
