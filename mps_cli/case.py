@@ -159,9 +159,10 @@ class Case:
     time: TimeConfig
     solver: SolverConfig
     output: OutputConfig
-    reference: dict = field(default_factory=dict, compare=False)  # free-form, for post-processing
-    postprocess: dict = field(default_factory=dict, compare=False)  # free-form, for post-processing
+    reference: dict = field(default_factory=dict, compare=False)  # checked published values (REFERENCE_KEYS)
+    postprocess: dict = field(default_factory=dict, compare=False)  # checked keys given (POSTPROCESS_KEYS)
     source: str = field(default="", compare=False)  # file the case came from
+    warnings: tuple[str, ...] = field(default=(), compare=False)  # one line each, printed by mps info / run
 
     def material_index(self, name: str) -> int:
         for i, m in enumerate(self.materials):
@@ -183,11 +184,16 @@ _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 @dataclass(frozen=True)
 class Key:
-    kind: str  # "float" | "int" | "bool" | "str" | "vector" | "choice" | "table" (a sub-table, parsed by its owner)
+    # "float" | "int" | "bool" | "str" | "vector" (dimension numbers) | "floats" (a list of numbers) | "sign" (+1 or -1)
+    # | "choice" | "table" (a sub-table, parsed by its owner)
+    kind: str
     default: Any = REQUIRED
     check: Callable[[Any], str | None] | None = None  # returns a message if bad
     choices: tuple[str, ...] = ()
     doc: str = ""
+    unit: str = ""  # SI unit of the value, for the generated case-file reference (docs/case-reference.md)
+    length: int | None = None  # "floats": the list's length (None: one or more numbers)
+    default_doc: str = ""  # the default in words, where it is resolved from other keys (docs only)
 
 
 def positive(v):
@@ -309,8 +315,75 @@ LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critica
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
-FREE_TABLES = ("reference", "postprocess")
-TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid") + FREE_TABLES
+
+
+def _non_negative_times(v):
+    return None if all(t >= 0 for t in v) else "times must be >= 0 s"
+
+
+def _window(v):
+    return None if 0 <= v[0] < v[1] else "must be [d0, d1] with 0 <= d0 < d1 (m behind boundary A)"
+
+
+# [postprocess]: what `mps postprocess` measures (mps_cli/postprocess/). Every key is optional; the lateral-spreading
+# measures (lateral.py) need `material` and `boundary_a`, and the keys after boundary_a are only used with it.
+POSTPROCESS_KEYS = {
+    "times": Key("floats", None, _non_negative_times, unit="s", default_doc="four evenly spaced snapshots",
+                 doc="snapshot times of the displacement curves, profiles and pictures; times past the end of the "
+                     "run are skipped with a warning"),
+    "material": Key("str", None, doc="the material whose surface, front and speeds are measured (a "
+                                     "[materials.<name>] table); default all fluid particles",
+                    default_doc="all fluid"),
+    "flow_direction": Key("sign", None, doc="direction of the flow along x: -1 towards -x (boundary B), +1 towards +x",
+                          default_doc="-1 with boundary_a, else +1"),
+    "rest_window": Key("float", None, positive, unit="s", default_doc="1.0",
+                       doc="window of the mean velocity |x(t) - x(t - W)| / W of the material's particles"),
+    "boundary_a": Key("float", None, unit="m", doc="x of boundary A (the removed partition); turns on the "
+                                                    "lateral-spreading measures; must lie in the tank"),
+    "upstream_end": Key("float", None, unit="m", default_doc="the tank wall behind the sand",
+                        doc="x of the upstream end of the sand (the distance axis of the displacement curves); "
+                            "inside the tank, upstream of boundary_a"),
+    "slope_window": Key("floats", None, _window, length=2, unit="m", default_doc="[0.0, 0.3]",
+                        doc="[d0, d1] behind A over which the surface slope is fitted"),
+    "plateau_window": Key("floats", None, _window, length=2, unit="m",
+                          default_doc="[0.5, extent - 0.1]",
+                          doc="[d0, d1] behind A over which the far-field (plateau) displacement is averaged"),
+}
+LATERAL_ONLY = ("upstream_end", "slope_window", "plateau_window")  # only used with postprocess.boundary_a
+DEFAULT_REST_WINDOW = 1.0  # s, postprocess.rest_window
+
+# [reference]: published values the post-processing compares with. Closed like every other table (a misspelt key
+# would silently drop a reference curve); `source` strings may carry the citation and are never read.
+REFERENCE_KEYS = {
+    "source": Key("str", None, doc="citation of the values (not read)"),
+    "column_width": Key("float", None, positive, unit="m",
+                        doc="dam-break column width L: front and height made dimensionless (Z = x/L, T = t sqrt(2g/L))"),
+    "experiment": Key("table", None, doc="[reference.experiment], the experiment's final state (EXPERIMENT_KEYS)"),
+    "paper_mps": Key("table", None, doc="[reference.paper_mps], the reference simulation's values (PAPER_MPS_KEYS)"),
+}
+EXPERIMENT_KEYS = {
+    "source": Key("str", None, doc="citation (not read)"),
+    "displacement_at_boundary_a": Key("float", None, unit="m", doc="final surface displacement at boundary A"),
+    "displacement_far_field": Key("float", None, unit="m", doc="final far-field (plateau) displacement"),
+    "slope_length": Key("float", None, positive, unit="m", doc="length behind A over which the displacement drops "
+                                                               "from its value at A to the far field"),
+    "residual_slope_deg": Key("float", None, lambda v: None if -90.0 < v < 90.0 else "must lie in (-90, 90) degrees",
+                              unit="deg", doc="final surface slope behind A"),
+}
+# [reference.paper_mps]: each quantity is a number, a list aligned with `times`, or one value at time T as
+# `<quantity>_at_<T>s` (e.g. slope_deg_at_1s); quantities of mps_cli/postprocess/lateral.py (QUANTITIES)
+PAPER_MPS_QUANTITIES = {"displacement_at_boundary_a": "m", "displacement_far_field": "m", "slope_deg": "deg"}
+PAPER_MPS_KEYS = {
+    "source": Key("str", None, doc="citation (not read)"),
+    "times": Key("floats", None, _non_negative_times, unit="s", doc="times of the list-valued quantities"),
+    **{q: Key("float", None, unit=u, doc=f"{q.replace('_', ' ')}: a number, a list of one value per `times`, or "
+                                          f"{q}_at_<T>s = value (one time T in s)")
+       for q, u in PAPER_MPS_QUANTITIES.items()},
+}
+_AT_TIME = re.compile(r"(?P<q>[a-z_]+?)_at_(?P<t>[0-9]+(?:\.[0-9]*)?)s")
+
+SCHEMA_TABLES = ("postprocess", "reference")
+TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid") + SCHEMA_TABLES
 
 
 # --------------------------------------------------------------------------
@@ -347,8 +420,23 @@ def _coerce(ctx: _Ctx, path: str, key: Key, value, dim: int):
     elif k == "str":
         if not isinstance(value, str) or not value:
             ctx.fail(path, f"expected a non-empty string, got {value!r}")
+    elif k == "floats":
+        n = key.length
+        if (
+            not isinstance(value, list)
+            or (len(value) != n if n is not None else not value)
+            or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in value)
+        ):
+            ctx.fail(path, f"expected a list of {n if n is not None else 'one or more'} numbers, got {value!r}")
+        value = [float(x) for x in value]
+        if not all(math.isfinite(x) for x in value):
+            ctx.fail(path, f"must be finite, got {value!r}")
+    elif k == "sign":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (1, -1):
+            ctx.fail(path, f"expected +1 or -1, got {value!r}")
+        value = int(value)
     elif k == "choice":
-        if value not in key.choices:
+        if isinstance(value, (list, dict)) or value not in key.choices:
             ctx.fail(path, f"got {value!r}; allowed: {', '.join(key.choices)}")
     elif k == "vector":
         if (
@@ -457,9 +545,9 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     if tm["output_interval"] < tm["step"]:
         ctx.fail("time.output_interval", f"must be >= time.step ({tm['step']} s)")
 
-    for name in FREE_TABLES:
-        if name in raw and not isinstance(raw[name], dict):
-            ctx.fail(name, "expected a table")
+    warnings: list[str] = []
+    postprocess = _postprocess(ctx, raw.get("postprocess"), names, tank, tm["end_time"], dim, warnings)
+    reference = _reference(ctx, raw.get("reference"), dim)
 
     return Case(
         name=t["case"]["name"],
@@ -473,10 +561,116 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         time=TimeConfig(**tm),
         solver=SolverConfig(**sv),
         output=OutputConfig(**t["output"]),
-        reference=dict(raw.get("reference", {})),
-        postprocess=dict(raw.get("postprocess", {})),
+        reference=reference,
+        postprocess=postprocess,
         source=source,
+        warnings=tuple(warnings),
     )
+
+
+def _given(ctx: _Ctx, path: str, raw, keys: dict[str, Key], dim: int) -> dict:
+    """A table of optional keys: the keys given, each checked against `keys` (unknown keys refused)."""
+    if not isinstance(raw, dict):
+        ctx.fail(path, "expected a table")
+    for name in raw:
+        if name not in keys:
+            ctx.fail(f"{path}.{name}", _suggest(name, keys))
+    return {name: _coerce(ctx, f"{path}.{name}", keys[name], raw[name], dim) for name in keys if name in raw}
+
+
+def flow_direction(postprocess: dict) -> int:
+    """postprocess.flow_direction, or its default: -1 with boundary_a (the sand flows towards boundary B), else +1."""
+    return int(postprocess.get("flow_direction", -1 if "boundary_a" in postprocess else 1))
+
+
+def _postprocess(ctx: _Ctx, raw, names: list[str], tank: Tank, end_time: float, dim: int, warnings: list) -> dict:
+    """``[postprocess]`` (POSTPROCESS_KEYS): types, names that must exist, positions in the tank, windows behind A
+    within the sand's extent; times past time.end_time are a warning."""
+    if raw is None:
+        return {}
+    pp = _given(ctx, "postprocess", raw, POSTPROCESS_KEYS, dim)
+    if "material" in pp and pp["material"] not in names:
+        ctx.fail("postprocess.material", f"material {pp['material']!r} is not defined; defined: {', '.join(names)}")
+    late = [t for t in pp.get("times", ()) if t > end_time * (1 + 1e-9)]
+    if late:
+        warnings.append(f"{ctx.source}: postprocess.times: {', '.join(f'{t:g}' for t in late)} s lie past "
+                        f"time.end_time = {end_time:g} s; mps postprocess will skip them")
+    if pp.get("rest_window", 0.0) >= end_time:
+        warnings.append(f"{ctx.source}: postprocess.rest_window: {pp['rest_window']:g} s is not shorter than "
+                        f"time.end_time = {end_time:g} s; the mean velocity over it will be empty")
+    lo, hi = tank.min[0], tank.max[0]
+    eps = 1e-9 * max(1.0, hi - lo)
+    if "boundary_a" not in pp:
+        for k in LATERAL_ONLY:
+            if k in pp:
+                ctx.fail(f"postprocess.{k}", "only used with postprocess.boundary_a (the lateral-spreading measures)")
+        return pp
+    xa = pp["boundary_a"]
+    if "material" not in pp:
+        ctx.fail("postprocess.boundary_a", "needs postprocess.material (the material whose surface is measured)")
+    if not lo - eps <= xa <= hi + eps:
+        ctx.fail("postprocess.boundary_a", f"{xa:g} m lies outside the tank; allowed: {lo:g} .. {hi:g} m (tank.min, tank.max)")
+    fd = flow_direction(pp)
+    up = pp.get("upstream_end", hi if fd < 0 else lo)
+    if not lo - eps <= up <= hi + eps:
+        ctx.fail("postprocess.upstream_end", f"{up:g} m lies outside the tank; allowed: {lo:g} .. {hi:g} m")
+    if (up - xa) * fd >= 0:
+        side = "above" if fd < 0 else "below"
+        ctx.fail("postprocess.upstream_end", f"{up:g} m is not upstream of boundary_a = {xa:g} m for flow_direction = "
+                 f"{fd:+d}; allowed: {side} {xa:g} m")
+    extent = abs(up - xa)
+    for k in ("slope_window", "plateau_window"):
+        if k in pp and pp[k][1] > extent + eps:
+            ctx.fail(f"postprocess.{k}", f"{_fmt_vec(pp[k])} m reaches past the upstream end; allowed: within "
+                     f"0 .. {extent:g} m behind A (|upstream_end - boundary_a|)")
+    return pp
+
+
+def _reference(ctx: _Ctx, raw, dim: int) -> dict:
+    """``[reference]`` (REFERENCE_KEYS, EXPERIMENT_KEYS, PAPER_MPS_KEYS): the published values post-processing reads."""
+    if raw is None:
+        return {}
+    ref = _given(ctx, "reference", raw, REFERENCE_KEYS, dim)
+    if "experiment" in raw:
+        ref["experiment"] = _given(ctx, "reference.experiment", raw["experiment"], EXPERIMENT_KEYS, dim)
+    if "paper_mps" in raw:
+        ref["paper_mps"] = _paper_mps(ctx, raw["paper_mps"], dim)
+    return ref
+
+
+def _paper_mps(ctx: _Ctx, raw, dim: int) -> dict:
+    path = "reference.paper_mps"
+    if not isinstance(raw, dict):
+        ctx.fail(path, "expected a table")
+    out: dict[str, Any] = {}
+    if "times" in raw:
+        out["times"] = _coerce(ctx, f"{path}.times", PAPER_MPS_KEYS["times"], raw["times"], dim)
+    for name, value in raw.items():
+        p = f"{path}.{name}"
+        if name == "times":
+            continue
+        if name == "source":
+            out[name] = _coerce(ctx, p, PAPER_MPS_KEYS["source"], value, dim)
+            continue
+        m = _AT_TIME.fullmatch(name)
+        if name in PAPER_MPS_QUANTITIES and isinstance(value, list):
+            if "times" not in out:
+                ctx.fail(p, "a list needs reference.paper_mps.times (one value per time)")
+            n = len(out["times"])
+            value = _coerce(ctx, p, Key("floats", length=n), value, dim)
+        elif name in PAPER_MPS_QUANTITIES or (m and m.group("q") in PAPER_MPS_QUANTITIES):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                ctx.fail(p, f"expected a number{' or a list of numbers' if name in PAPER_MPS_QUANTITIES else ''}, "
+                         f"got {value!r}")
+            value = _coerce(ctx, p, Key("float"), value, dim)
+        else:
+            valid = list(PAPER_MPS_KEYS) + [f"{q}_at_<T>s" for q in PAPER_MPS_QUANTITIES]
+            close = difflib.get_close_matches(name, list(PAPER_MPS_KEYS) + [f"{q}_at_1s" for q in PAPER_MPS_QUANTITIES],
+                                              n=1, cutoff=0.6)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            ctx.fail(p, f"unknown key{hint}; valid keys: {', '.join(valid)}")
+        out[name] = value
+    return out
 
 
 def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: float, dim: int) -> Rheology:

@@ -19,9 +19,17 @@ def _fail(msg: str, code: int = 2):
 
 def _load(case_file: str, overrides: tuple[str, ...]):
     try:
-        return load_case(case_file, list(overrides))
+        case = load_case(case_file, list(overrides))
     except CaseError as exc:
         _fail(str(exc))
+    _warn(case)
+    return case
+
+
+def _warn(case) -> None:
+    """The case's warnings (keys that are valid but will not do what they say, e.g. times past the end), on stderr."""
+    for w in case.warnings:
+        click.echo(f"warning: {w}", err=True)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -72,6 +80,7 @@ def run(case_file, out, end_time, overrides, overwrite, force, resume_dir, quiet
             manifest = resume_run(out, overrides, case_file, quiet=quiet, command=sys.argv)
         else:
             case = load_case(case_file, overrides)
+            _warn(case)
             check_memory(case)
             rep = stability_report(case)
             if rep["violations"] and not force:
@@ -133,6 +142,34 @@ def export(run_dir, vtu, out, overwrite):
     except ExportError as exc:
         _fail(str(exc))
     click.echo(f"wrote {n} VTU files and {pvd} (open it in ParaView)", err=True)
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--colour", "--color", "colour", default="material", metavar="material|pressure|speed",
+              help="Colour the particles by material (legend), pressure (Pa) or speed (m/s) (default material).")
+@click.option("--out", default=None, metavar="FILE",
+              help="Output .gif, or .mp4 if ffmpeg is installed (default RUN_DIR/post/animation.gif).")
+@click.option("--fps", default="10", metavar="N", help="Frames per second (> 0; default 10).")
+@click.option("--every", default="1", metavar="K", help="Every K-th snapshot (>= 1; default 1).")
+@click.option("--times", default=None, metavar="T0,T1", help="Snapshots with time in [T0, T1] s (default all).")
+@click.option("--dpi", default="80", metavar="D", help="Pixels per inch of the 8 in wide figure (default 80).")
+@click.option("--overwrite", is_flag=True, help="Replace an existing output file.")
+def animate(run_dir, colour, out, fps, every, times, dpi, overwrite):
+    """Animate RUN_DIR's particles, one frame per HDF5 snapshot, into a GIF (or MP4).
+
+    Colour limits are fixed over the movie; each frame shows the simulated time.
+    """
+    from .postprocess import animate as an
+    from .postprocess.rundir import PostprocessError
+
+    try:
+        path, n = an.write_animation(
+            run_dir, out, colour, an.parse_number("--fps", fps), an.parse_number("--every", every, int, "a whole number >= 1"),
+            an.parse_times(times), an.parse_number("--dpi", dpi), overwrite)
+    except PostprocessError as exc:
+        _fail(str(exc))
+    click.echo(f"wrote {path} ({n} frames)", err=True)
 
 
 from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; its work is in mps_cli/postprocess/)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..case import DEFAULT_REST_WINDOW, flow_direction
 from .rundir import PostprocessError
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -32,7 +33,7 @@ DAMBREAK_REFERENCES = {
 }
 ERROR_WINDOW = (0.4, 2.5)  # T range of the dam-break front error
 GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (MPS-NOTES)
-REST_WINDOW = 1.0  # s, default window of the mean-velocity ("displacement rate") curves
+REST_WINDOW = DEFAULT_REST_WINDOW  # s, default window of the mean-velocity ("displacement rate") curves (case.py)
 
 
 def front_position(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, band: float = 3.0, gap: float = 2.0) -> float:
@@ -96,12 +97,12 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
 
     Kinetic energy sum(rho l0^d |u|^2 / 2) of the fluid particles (J per metre of depth in 2D).
     Particles the run froze (left the domain) are left out.
-    `material` and `direction` default to the case's [postprocess] material and flow_direction (+1).
+    `material` and `direction` default to the case's [postprocess] material and flow_direction (case.flow_direction).
     """
     case = run.case
     pp = case.postprocess
     material = material if material is not None else pp.get("material")
-    direction = float(direction if direction is not None else pp.get("flow_direction", 1.0))
+    direction = float(direction if direction is not None else flow_direction(pp))
     mask = run.material_mask(material)
     fluid = run.fluid
     l0, d = run.l0, case.dimension

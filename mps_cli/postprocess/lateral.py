@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import surface as sf
+from ..case import flow_direction
 from .rundir import PostprocessError, Run
 
 QUANTITIES = {  # name: (paper_mps base, experiment key, unit)
@@ -57,7 +58,7 @@ def lateral_config(run: Run) -> LateralConfig | None:
     pp = run.case.postprocess
     if "material" not in pp or "boundary_a" not in pp:
         return None
-    fd = -1.0 if float(pp.get("flow_direction", -1)) < 0 else 1.0
+    fd = float(flow_direction(pp))
     tank = run.case.tank
     up = float(pp.get("upstream_end", tank.max[0] if fd < 0 else tank.min[0]))
     xa = float(pp["boundary_a"])
