@@ -98,51 +98,81 @@ def material_colours(names: list[str]) -> list[str]:
     return out
 
 
-def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
-    """Fig. 2: particles as discs of diameter l0 at snapshot i, coloured by material, pressure (Pa) or speed (m/s)."""
-    p = run.position[i]
+COLOURINGS_UNITS = {"pressure": "pressure (Pa)", "speed": "speed (m/s)"}
+
+
+def particle_bounds(run, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corner (m) of a particle picture: the tank with its wall rows; with an open top, up to
+    the highest particle in `positions` ((N, dim) or (S, N, dim), m) if that is above the tank."""
     case = run.case
     lo = np.array(case.tank.min[:2]) - (case.tank.wall_rows + 0.5) * run.l0
     hi = np.array(case.tank.max[:2]) + (case.tank.wall_rows + 0.5) * run.l0
     if case.tank.open_top:
-        hi[1] = max(case.tank.max[1], float(p[:, 1].max())) + run.l0
+        hi[1] = max(case.tank.max[1], float(positions[..., 1].max())) + run.l0
+    return lo, hi
+
+
+def add_discs(ax, run, p: np.ndarray, sel: np.ndarray, colours=None, values=None, cmap=None, vmin=None, vmax=None):
+    """Particles `sel` at positions p (N, dim) m as discs of diameter l0 in data units (they touch at any dpi),
+    filled with `colours`, or with `values` through `cmap` between vmin and vmax; returns the collection."""
+    n = int(sel.sum())
+    ec = EllipseCollection(np.full(n, run.l0), np.full(n, run.l0), np.zeros(n), units="xy",
+                           offsets=p[sel, :2], offset_transform=ax.transData, linewidths=0)
+    if values is not None:
+        ec.set_array(values)
+        ec.set_cmap(cmap)
+        ec.set_clim(vmin, vmax)
+    else:
+        ec.set_facecolor(colours)
+    ax.add_collection(ec)
+    return ec
+
+
+def add_walls(ax, run, p: np.ndarray):
+    """The wall (dark grey) and dummy (light grey) particles at positions p (N, dim) m; returns the collection."""
+    walls = ~run.fluid
+    return add_discs(ax, run, p, walls, colours=np.where(run.kind[walls] == 1, WALL_COLOUR, DUMMY_COLOUR))
+
+
+def fluid_material_colours(run) -> np.ndarray:
+    """Colour of each fluid particle by its material."""
+    return np.array(material_colours(run.material_names))[run.material[run.fluid]]
+
+
+def material_handles(run) -> list:
+    """Legend entries: one patch per material, and the wall."""
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=c, label=n) for n, c in zip(run.material_names, material_colours(run.material_names))]
+    handles.append(Patch(color=WALL_COLOUR, label="wall"))
+    return handles
+
+
+def fluid_values(run, i: int, colour_by: str) -> tuple[np.ndarray, str]:
+    """Pressure (Pa) or speed (m/s) of the fluid particles at snapshot i, and the colour-bar label."""
+    fluid = run.fluid
+    if colour_by == "pressure":
+        return run.pressure(i)[fluid], COLOURINGS_UNITS["pressure"]
+    return np.sqrt((run.velocity[i][fluid] ** 2).sum(axis=1)), COLOURINGS_UNITS["speed"]
+
+
+def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
+    """Fig. 2: particles as discs of diameter l0 at snapshot i, coloured by material, pressure (Pa) or speed (m/s)."""
+    p = run.position[i]
+    lo, hi = particle_bounds(run, p)
     width = 10.0
     height = min(12.0, max(2.5, width * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 1.0))
     fig = Figure(figsize=(width, height), layout="constrained")
     ax = fig.add_subplot()
     fluid = run.fluid
-    walls = ~fluid
-    wcol = np.where(run.kind[walls] == 1, WALL_COLOUR, DUMMY_COLOUR)
-
-    def discs(sel, colours=None, values=None, cmap=None, vmin=None, vmax=None):
-        n = int(sel.sum())
-        ec = EllipseCollection(np.full(n, run.l0), np.full(n, run.l0), np.zeros(n), units="xy",
-                               offsets=p[sel, :2], offset_transform=ax.transData, linewidths=0)
-        if values is not None:
-            ec.set_array(values)
-            ec.set_cmap(cmap)
-            ec.set_clim(vmin, vmax)
-        else:
-            ec.set_facecolor(colours)
-        ax.add_collection(ec)
-        return ec
-
-    discs(walls, colours=wcol)
+    add_walls(ax, run, p)
     if colour_by == "material":
-        cols = np.array(material_colours(run.material_names))[run.material[fluid]]
-        discs(fluid, colours=cols)
-        from matplotlib.patches import Patch
-
-        handles = [Patch(color=c, label=n) for n, c in zip(run.material_names, material_colours(run.material_names))]
-        handles.append(Patch(color=WALL_COLOUR, label="wall"))
-        ax.legend(handles=handles, fontsize=7, loc="upper right")
+        add_discs(ax, run, p, fluid, colours=fluid_material_colours(run))
+        ax.legend(handles=material_handles(run), fontsize=7, loc="upper right")
     else:
-        if colour_by == "pressure":
-            v, label = run.pressure(i)[fluid], "pressure (Pa)"
-        else:
-            v, label = np.sqrt((run.velocity[i][fluid] ** 2).sum(axis=1)), "speed (m/s)"
+        v, label = fluid_values(run, i, colour_by)
         vmin, vmax = 0.0, float(np.percentile(v, 99.5)) if v.size else 1.0
-        ec = discs(fluid, values=v, cmap="viridis", vmin=vmin, vmax=max(vmax, 1e-12))
+        ec = add_discs(ax, run, p, fluid, values=v, cmap="viridis", vmin=vmin, vmax=max(vmax, 1e-12))
         fig.colorbar(ec, ax=ax, label=label, shrink=0.8)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
