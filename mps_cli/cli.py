@@ -172,34 +172,6 @@ def animate(run_dir, colour, out, fps, every, times, dpi, overwrite):
     click.echo(f"wrote {path} ({n} frames)", err=True)
 
 
-@main.command()
-@click.argument("run_dir", type=click.Path(file_okay=False))
-@click.option("--colour", "--color", "colour", default="material", metavar="material|pressure|speed",
-              help="Colour the particles by material (legend), pressure (Pa) or speed (m/s) (default material).")
-@click.option("--out", default=None, metavar="FILE",
-              help="Output .gif, or .mp4 if ffmpeg is installed (default RUN_DIR/post/animation.gif).")
-@click.option("--fps", default="10", metavar="N", help="Frames per second (> 0; default 10).")
-@click.option("--every", default="1", metavar="K", help="Every K-th snapshot (>= 1; default 1).")
-@click.option("--times", default=None, metavar="T0,T1", help="Snapshots with time in [T0, T1] s (default all).")
-@click.option("--dpi", default="80", metavar="D", help="Pixels per inch of the 8 in wide figure (default 80).")
-@click.option("--overwrite", is_flag=True, help="Replace an existing output file.")
-def animate(run_dir, colour, out, fps, every, times, dpi, overwrite):
-    """Animate RUN_DIR's particles, one frame per HDF5 snapshot, into a GIF (or MP4).
-
-    Colour limits are fixed over the movie; each frame shows the simulated time.
-    """
-    from .postprocess import animate as an
-    from .postprocess.rundir import PostprocessError
-
-    try:
-        path, n = an.write_animation(
-            run_dir, out, colour, an.parse_number("--fps", fps), an.parse_number("--every", every, int, "a whole number >= 1"),
-            an.parse_times(times), an.parse_number("--dpi", dpi), overwrite)
-    except PostprocessError as exc:
-        _fail(str(exc))
-    click.echo(f"wrote {path} ({n} frames)", err=True)
-
-
 from .postprocess.command import postprocess  # noqa: E402  (mps postprocess; its work is in mps_cli/postprocess/)
 
 main.add_command(postprocess)
