@@ -165,8 +165,9 @@ def animate(run_dir, colour, out, fps, every, times, dpi, overwrite):
 
     try:
         path, n = an.write_animation(
-            run_dir, out, colour, an.parse_number("--fps", fps), an.parse_number("--every", every, int, "a whole number >= 1"),
-            an.parse_times(times), an.parse_number("--dpi", dpi), overwrite)
+            run_dir, out, colour, an.parse_number("--fps", fps, float, "a number > 0 (frames per second)"),
+            an.parse_number("--every", every, int, "a whole number >= 1"), an.parse_times(times),
+            an.parse_number("--dpi", dpi, float, "10 to 1000 (pixels per inch)"), overwrite)
     except PostprocessError as exc:
         _fail(str(exc))
     click.echo(f"wrote {path} ({n} frames)", err=True)

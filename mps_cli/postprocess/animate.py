@@ -63,16 +63,13 @@ def frame_indices(run, every: int, times: tuple[float, float] | None) -> list[in
     return sel[::every]
 
 
-def colour_limits(run, indices: list[int], colour: str) -> tuple[float, float]:
-    """Fixed colour range over the movie: pressure 0 to the 99th percentile of the frames' maximum pressures (Pa);
-    speed 0 to the 99th percentile of all fluid speeds in all frames (m/s)."""
-    from .plots import fluid_values
-
+def colour_limits(values: list[np.ndarray], colour: str) -> tuple[float, float]:
+    """Fixed colour range over the movie from the frames' fluid values: pressure 0 to the 99th percentile of the
+    frames' maximum pressures (Pa); speed 0 to the 99th percentile of all fluid speeds in all frames (m/s)."""
     if colour == "pressure":
-        peaks = [float(np.max(v)) if (v := fluid_values(run, i, colour)[0]).size else 0.0 for i in indices]
-        vmax = float(np.percentile(peaks, 99))
+        vmax = float(np.percentile([float(v.max()) if v.size else 0.0 for v in values], 99))
     else:
-        v = np.sqrt((run.velocity[indices][:, run.fluid] ** 2).sum(axis=-1))
+        v = np.concatenate(values)
         vmax = float(np.percentile(v, 99)) if v.size else 1.0
     return 0.0, vmax if vmax > 0 and math.isfinite(vmax) else 1.0
 
@@ -130,11 +127,11 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
     if colour not in COLOURINGS:
         raise PostprocessError(f"--colour: {colour!r} is not a colouring; allowed: {', '.join(COLOURINGS)}")
     if not (isinstance(every, int) and every >= 1):
-        raise PostprocessError(f"--every: {every!r}: allowed: a whole number >= 1 (every K-th snapshot)")
+        raise PostprocessError(f"--every: {every!r} is too small; allowed: a whole number >= 1 (every K-th snapshot)")
     if not (math.isfinite(fps) and fps > 0):
-        raise PostprocessError(f"--fps: {fps:g}: allowed: a number > 0 (frames per second)")
+        raise PostprocessError(f"--fps: {fps:g} is not > 0; allowed: a number > 0 (frames per second)")
     if not (math.isfinite(dpi) and 10 <= dpi <= 1000):
-        raise PostprocessError(f"--dpi: {dpi:g}: allowed: 10 to 1000 (pixels per inch)")
+        raise PostprocessError(f"--dpi: {dpi:g} is out of range; allowed: 10 to 1000 (pixels per inch)")
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir / "post" / "animation.gif"
     if out.suffix.lower() not in FORMATS:
@@ -161,9 +158,10 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
         fig.legend(handles=pl.material_handles(run), fontsize=8, loc="outside right upper", frameon=False)
         values = None
     else:
-        vmin, vmax = colour_limits(run, indices, colour)
-        values, label = pl.fluid_values(run, indices[0], colour)
-        ec = pl.add_discs(ax, run, pos[0], fluid, values=values, cmap="viridis", vmin=vmin, vmax=vmax)
+        label = pl.COLOURINGS_UNITS[colour]
+        values = [pl.fluid_values(run, i, colour)[0] for i in indices]
+        vmin, vmax = colour_limits(values, colour)
+        ec = pl.add_discs(ax, run, pos[0], fluid, values=values[0], cmap="viridis", vmin=vmin, vmax=vmax)
         fig.colorbar(ec, ax=ax, label=label, shrink=0.9, extend="max")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -178,9 +176,9 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
     d = _decimals(run.times[indices])
     stamp = ax.set_title(f"t = {run.times[indices[0]]:.{d}f} s", loc="right", fontsize=10, family="monospace")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
     try:
+        out.parent.mkdir(parents=True, exist_ok=True)
         with writer.saving(fig, str(tmp), dpi):
             fig.canvas.draw()
             fig.set_layout_engine(None)  # keep the first frame's layout for all (and no layout pass per frame)
@@ -189,7 +187,7 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
                 if k:
                     ec.set_offsets(pos[k][fluid, :2])
                     if values is not None:
-                        ec.set_array(pl.fluid_values(run, i, colour)[0])
+                        ec.set_array(values[k])
                     stamp.set_text(f"t = {run.times[i]:.{d}f} s")
                 writer.grab_frame()
         os.replace(tmp, out)
