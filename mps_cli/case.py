@@ -643,6 +643,14 @@ def _paper_mps(ctx: _Ctx, raw, dim: int) -> dict:
     if not isinstance(raw, dict):
         ctx.fail(path, "expected a table")
     out: dict[str, Any] = {}
+    for name in raw:  # unknown keys first: a misspelt `times` must be named as such
+        m = _AT_TIME.fullmatch(name)
+        if name not in PAPER_MPS_KEYS and not (m and m.group("q") in PAPER_MPS_QUANTITIES):
+            valid = list(PAPER_MPS_KEYS) + [f"{q}_at_<T>s" for q in PAPER_MPS_QUANTITIES]
+            close = difflib.get_close_matches(name, list(PAPER_MPS_KEYS) + [f"{q}_at_1s" for q in PAPER_MPS_QUANTITIES],
+                                              n=1, cutoff=0.6)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            ctx.fail(f"{path}.{name}", f"unknown key{hint}; valid keys: {', '.join(valid)}")
     if "times" in raw:
         out["times"] = _coerce(ctx, f"{path}.times", PAPER_MPS_KEYS["times"], raw["times"], dim)
     for name, value in raw.items():
@@ -652,23 +660,16 @@ def _paper_mps(ctx: _Ctx, raw, dim: int) -> dict:
         if name == "source":
             out[name] = _coerce(ctx, p, PAPER_MPS_KEYS["source"], value, dim)
             continue
-        m = _AT_TIME.fullmatch(name)
         if name in PAPER_MPS_QUANTITIES and isinstance(value, list):
             if "times" not in out:
                 ctx.fail(p, "a list needs reference.paper_mps.times (one value per time)")
             n = len(out["times"])
             value = _coerce(ctx, p, Key("floats", length=n), value, dim)
-        elif name in PAPER_MPS_QUANTITIES or (m and m.group("q") in PAPER_MPS_QUANTITIES):
+        else:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 ctx.fail(p, f"expected a number{' or a list of numbers' if name in PAPER_MPS_QUANTITIES else ''}, "
                          f"got {value!r}")
             value = _coerce(ctx, p, Key("float"), value, dim)
-        else:
-            valid = list(PAPER_MPS_KEYS) + [f"{q}_at_<T>s" for q in PAPER_MPS_QUANTITIES]
-            close = difflib.get_close_matches(name, list(PAPER_MPS_KEYS) + [f"{q}_at_1s" for q in PAPER_MPS_QUANTITIES],
-                                              n=1, cutoff=0.6)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            ctx.fail(p, f"unknown key{hint}; valid keys: {', '.join(valid)}")
         out[name] = value
     return out
 

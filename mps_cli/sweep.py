@@ -104,11 +104,19 @@ def run_name(params) -> str:
 
 
 def plan(case_file: str | Path, params: list[tuple[str, list[str]]]) -> list[RunSpec]:
-    """Every combination of the values, each checked like a case file key (CaseError names the key)."""
+    """Every combination of the values, each checked as `mps run` checks a case before any work (CaseError names
+    the key; SweepError a time step beyond the stability limits)."""
+    from .info import check_memory, stability_report
+
     specs = []
     for combo in itertools.product(*[[(k, v) for v in vals] for k, vals in params]):
         spec = RunSpec(run_name(combo), tuple(combo))
-        load_case(case_file, spec.overrides)
+        case = load_case(case_file, spec.overrides)
+        check_memory(case)  # the checks `mps run` makes before any work, for every run before the first starts
+        viol = stability_report(case)["violations"]
+        if viol:
+            raise SweepError(f"{case_file}: run {spec.name}: time.step: {case.time.step:g} s exceeds "
+                             + "; ".join(viol) + "; allowed: a smaller step or time.adaptive = true")
         specs.append(spec)
     names = [s.name for s in specs]
     dup = next((n for n in names if names.count(n) > 1), None)
@@ -205,12 +213,13 @@ def _execute(specs, submit_all, sweep_dir: Path, keys: list[str], echo) -> dict[
 
 def run_sweep(case_file, param_specs: list[str], sweep_dir, executor: str = "local", scheduler: str | None = None,
               jobs: int | None = None, threads: int | None = None, times: list[float] | None = None,
-              plots: bool = True, echo=print) -> tuple[list[dict], list[dict]]:
+              plots: bool = True, echo=print, dry_run: bool = False) -> tuple[list[dict], list[dict]]:
     """Run a sweep (see the module docstring) and write its summary; returns (per-run records, summary rows).
 
     jobs: concurrent runs of the local executor (default: the number of cores). threads: NUMBA_NUM_THREADS of
     each run (default: inherited if set, else cores // jobs for local, the worker's default for dask).
     Raises SweepError / CaseError for bad input; a failed run is recorded, never raised.
+    dry_run: check every combination and return the planned records (status "planned"); nothing is written.
     """
     params = parse_params(param_specs)
     if executor not in ("local", "dask"):
@@ -222,6 +231,10 @@ def run_sweep(case_file, param_specs: list[str], sweep_dir, executor: str = "loc
     specs = plan(case_file, params)
     keys = [k for k, _ in params]
     sweep_dir = Path(sweep_dir).resolve()
+    if dry_run:
+        for s in specs:
+            echo(f"planned: {sweep_dir / s.name}: " + " ".join(f"--set {o}" for o in s.overrides))
+        return [{"run": s.name, "status": "planned"} for s in specs], []
     sweep_dir.mkdir(parents=True, exist_ok=True)
     base = sweep_dir / "base.toml"
     if Path(case_file).resolve() != base:
@@ -339,7 +352,8 @@ def _fail(msg: str, code: int = 2):
               help="Sweep directory (default: sweeps/<case name>/).")
 @click.option("--times", default=None, metavar="T[,T...]", help="Summary times (s) (default: the case's [postprocess] times).")
 @click.option("--no-plots", is_flag=True, help="Summary CSV only.")
-def sweep(case_file, params, executor, scheduler, jobs, threads, sweep_dir, times, no_plots):
+@click.option("--dry-run", is_flag=True, help="Check every combination as `mps run` would, print the plan, run nothing.")
+def sweep(case_file, params, executor, scheduler, jobs, threads, sweep_dir, times, no_plots, dry_run):
     """Run CASE_FILE once per value of each --param, each into SWEEP_DIR/<key>=<value>/, then summarise.
 
     Completed runs (run.json completed: true) are skipped, so rerunning an interrupted sweep resumes it.
@@ -356,10 +370,10 @@ def sweep(case_file, params, executor, scheduler, jobs, threads, sweep_dir, time
     try:
         name = load_case(case_file).name
         records, _ = run_sweep(case_file, list(params), sweep_dir or Path("sweeps") / name, executor, scheduler, jobs,
-                               threads, t, plots=not no_plots, echo=lambda m: click.echo(m, err=True))
+                               threads, t, plots=not no_plots, echo=lambda m: click.echo(m, err=True), dry_run=dry_run)
     except (CaseError, SweepError) as exc:
         _fail(str(exc))
-    bad = [r for r in records if r["status"] not in ("completed", "skipped")]
+    bad = [r for r in records if r["status"] not in ("completed", "skipped", "planned")]
     if bad:
         _fail(f"{len(bad)} of {len(records)} runs did not complete: " + ", ".join(f"{r['run']} ({r['status']})" for r in bad),
               code=1)

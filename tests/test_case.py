@@ -122,3 +122,81 @@ def test_resolved_case_of_a_case_without_description_reads_back():
     case = parse_case(r, "x.toml")
     again = parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "case.toml")
     assert again == case
+
+
+# --------------------------------------------------------------------------
+# [postprocess] and [reference]: the same schema as every other table (issue: every table checked before any work)
+# --------------------------------------------------------------------------
+POSTPROCESS_BAD = {  # override on hamada1998 -> words the one-line error must hold
+    "postprocess.times=-7": ("postprocess.times", "list of one or more numbers"),
+    "postprocess.times=[1.0, -1.0]": ("postprocess.times", ">= 0"),
+    "postprocess.times=[1.0, nan]": ("postprocess.times", "finite"),
+    "postprocess.boundary_a=5.0": ("postprocess.boundary_a", "outside the tank", "0 .. 1.7"),
+    "postprocess.flow_direction=0": ("postprocess.flow_direction", "+1 or -1"),
+    "postprocess.flow_direction=true": ("postprocess.flow_direction", "+1 or -1"),
+    'postprocess.material="gravel"': ("postprocess.material", "'gravel' is not defined", "sand, water"),
+    "postprocess.material=nan": ("postprocess.material", "non-empty string"),
+    "postprocess.upstream_end=0.1": ("postprocess.upstream_end", "not upstream of boundary_a", "above 0.3"),
+    "postprocess.upstream_end=9.0": ("postprocess.upstream_end", "outside the tank"),
+    "postprocess.slope_window=[0.0, 2.0]": ("postprocess.slope_window", "reaches past the upstream end", "1.4"),
+    "postprocess.slope_window=[0.3, 0.1]": ("postprocess.slope_window", "0 <= d0 < d1"),
+    "postprocess.plateau_window=[0.5]": ("postprocess.plateau_window", "list of 2 numbers"),
+    "postprocess.rest_window=0": ("postprocess.rest_window", "> 0"),
+    "postprocess.tims=[1.0]": ("postprocess.tims", "did you mean 'times'"),
+    "postprocess=3": ("postprocess", "expected a table"),
+    "reference.column_width={a = 1}": ("reference.column_width", "expected a number"),
+    "reference.column_width=-0.1": ("reference.column_width", "> 0"),
+    "reference.paper_mps.times=true": ("reference.paper_mps.times", "list of one or more numbers"),
+    "reference.experiment.residual_slope_deg=[]": ("reference.experiment.residual_slope_deg", "expected a number"),
+    "reference.experiment.residual_slope_deg=95": ("reference.experiment.residual_slope_deg", "(-90, 90)"),
+    "reference.experiment.slope_lenght=0.3": ("reference.experiment.slope_lenght", "did you mean 'slope_length'"),
+    "reference.paper_mps.displacement_at_boundary_a=[0.1, 0.2]": ("reference.paper_mps.displacement_at_boundary_a",
+                                                                   "list of 3 numbers"),
+    'reference.paper_mps.slope_deg_at_1s="15"': ("reference.paper_mps.slope_deg_at_1s", "expected a number"),
+    "reference.paper_mps.slope_at_1s=15": ("reference.paper_mps.slope_at_1s", "unknown key", "slope_deg_at_<T>s"),
+    "reference.paper_mps=[1]": ("reference.paper_mps", "expected a table"),
+    "reference.experimnt.slope_length=0.3": ("reference.experimnt", "did you mean 'experiment'"),
+}
+
+
+@pytest.mark.parametrize("override", sorted(POSTPROCESS_BAD))
+def test_postprocess_and_reference_tables_are_checked(override):
+    with pytest.raises(CaseError) as exc:
+        load_case(CASES / "hamada1998.toml", [override])
+    msg = str(exc.value)
+    assert msg.startswith(f"{CASES / 'hamada1998.toml'}: ") and "\n" not in msg
+    for needle in POSTPROCESS_BAD[override]:
+        assert needle in msg, msg
+
+
+def test_lateral_keys_need_boundary_a_and_boundary_a_needs_a_material():
+    r = raw("hamada1998")
+    del r["postprocess"]["boundary_a"]
+    assert "postprocess.upstream_end" in error_of(r) and "only used with postprocess.boundary_a" in error_of(r)
+    r = raw("hamada1998")
+    del r["postprocess"]["material"]
+    assert "postprocess.boundary_a" in error_of(r) and "needs postprocess.material" in error_of(r)
+
+
+def test_times_past_the_end_are_a_warning_that_names_them():
+    case = load_case(CASES / "hamada1998_liquefied.toml", ["time.end_time=2.0"])
+    assert len(case.warnings) == 1
+    assert "postprocess.times" in case.warnings[0] and "4, 10 s" in case.warnings[0]
+    assert load_case(CASES / "hamada1998_liquefied.toml").warnings == ()
+
+
+def test_flow_direction_default_is_one_rule_for_every_measure():
+    from mps_cli.case import flow_direction
+
+    assert flow_direction({}) == 1 and flow_direction({"boundary_a": 0.3}) == -1
+    assert flow_direction({"boundary_a": 0.3, "flow_direction": 1}) == 1
+
+
+@pytest.mark.parametrize("name", ["hamada1998", "hamada1998_liquefied", "dambreak", "liquefied_still_bed"])
+def test_postprocess_and_reference_round_trip(name):
+    case = load_case(CASES / f"{name}.toml")
+    again = parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "resolved")
+    assert again.postprocess == case.postprocess and again.reference == case.reference
+    if name.startswith("hamada1998"):
+        assert case.reference["paper_mps"]["displacement_at_boundary_a"] == [0.13, 0.20, 0.24]
+        assert case.postprocess["flow_direction"] == -1

@@ -156,9 +156,14 @@ def table(summary: dict) -> str:
                      f"{g['max_material_rate_m_s_end'] * 1e3:.2f} mm/s (99th percentile "
                      f"{g['p99_material_rate_m_s_end'] * 1e3:.2f} mm/s)")
     d = summary.get("dambreak")
-    if d:
-        lines.append(f"dam-break front, mean |dZ|/Z over T in {d['window_T']}: Martin & Moyce {d['error_martin_moyce']:.3f} "
-                     f"(T + {fr.GATE_SHIFT}: {d['error_martin_moyce_shifted']:.3f}), Koshizuka & Oka MPS {d['error_koshizuka_oka']:.3f}")
+    if d and d["error_martin_moyce"] is None:  # a short run: it ends before the references' window
+        lines.append(f"dam-break front: no error against the references (the run ends before T = {d['window_T'][0]:g})")
+    elif d:
+        def e(k):
+            return "n/a" if d[k] is None else f"{d[k]:.3f}"
+
+        lines.append(f"dam-break front, mean |dZ|/Z over T in {d['window_T']}: Martin & Moyce {e('error_martin_moyce')} "
+                     f"(T + {fr.GATE_SHIFT}: {e('error_martin_moyce_shifted')}), Koshizuka & Oka MPS {e('error_koshizuka_oka')}")
     return "\n".join(lines)
 
 

@@ -149,6 +149,9 @@ def load_run(path: str | Path) -> Run:
         return material, kind, names, used, skipped, times, steps, status, np.array(pos), np.array(vel), np.array(frozen)
 
     material, kind, names, snaps, skipped, times, steps, status, pos, vel, frozen = _read(path / "particles.h5", read)
+    if names != case.material_names:
+        raise PostprocessError(f"{path / 'particles.h5'}: material names {names!r} do not match case.toml's "
+                               f"{case.material_names!r} (a damaged file, or files of different runs)")
     if pos.shape[1] != material.shape[0]:
         raise PostprocessError(f"{path / 'particles.h5'}: position has {pos.shape[1]} particles, material {material.shape[0]}")
     return Run(path, case, raw_case, manifest, material, kind, names, np.array(times), np.array(steps), status,
