@@ -196,19 +196,19 @@ class Key:
     default_doc: str = ""  # the default in words, where it is resolved from other keys (docs only)
 
 
-def positive(v):
-    return None if v > 0 else "must be > 0"
+def rule(allowed: str, fn: Callable[[Any], str | None]) -> Callable[[Any], str | None]:
+    """A check that also says, for the generated reference (docs/case-reference.md), what it allows."""
+    fn.allowed = allowed
+    return fn
 
 
-def non_negative(v):
-    return None if v >= 0 else "must be >= 0"
+positive = rule("> 0", lambda v: None if v > 0 else "must be > 0")
+non_negative = rule(">= 0", lambda v: None if v >= 0 else "must be >= 0")
+at_least_one = rule(">= 1", lambda v: None if v >= 1 else "must be >= 1")
 
 
 def in_range(lo, hi):
-    def chk(v):
-        return None if lo <= v <= hi else f"must lie in [{lo}, {hi}]"
-
-    return chk
+    return rule(f"[{lo:g}, {hi:g}]", lambda v: None if lo <= v <= hi else f"must lie in [{lo}, {hi}]")
 
 
 LINEAR_SOLVERS = ("cg", "amg", "bicgstab", "direct")
@@ -221,65 +221,96 @@ VISCOUS_PRESSURES = ("previous", "incremental", "none")  # viscous.py: smoothed 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
 
+# One source of truth for every key of a case file: kind, default, check, unit and a one-line description.
+# docs/case-reference.md is generated from these tables (python -m mps_cli.casedoc; tests/test_casedoc.py).
 SCHEMA: dict[str, dict[str, Key]] = {
     "case": {
-        "name": Key("str", REQUIRED, lambda v: None if _NAME.fullmatch(v) else
-                    "must be a file name (letters, digits, '_', '-', '.'; it names the run directory)"),
-        "dimension": Key("int", 2, lambda v: None if v in (2, 3) else "must be 2 or 3"),
-        "description": Key("str", ""),
+        "name": Key("str", REQUIRED, rule("a file name: letters, digits, '_', '-', '.'", lambda v: None if
+                    _NAME.fullmatch(v) else "must be a file name (letters, digits, '_', '-', '.'; it names the run "
+                    "directory)"), doc="name of the case; the default run directory is runs/<name>/"),
+        "dimension": Key("int", 2, rule("2 (3 is not implemented yet)", lambda v: None if v in (2, 3) else
+                         "must be 2 or 3"), doc="number of space dimensions; vectors have this many numbers"),
+        "description": Key("str", "", doc="free text, printed by mps info and kept in the run's case.toml"),
     },
-    "particles": {"spacing": Key("float", REQUIRED, positive, doc="l0, m")},
-    "physics": {"gravity": Key("vector", REQUIRED, doc="m/s^2")},
+    "particles": {"spacing": Key("float", REQUIRED, positive, unit="m",
+                                 doc="l0, the initial particle spacing (a square lattice)")},
+    "physics": {"gravity": Key("vector", REQUIRED, unit="m/s^2", doc="gravitational acceleration, e.g. [0, -9.81]")},
     "tank": {
-        "min": Key("vector"),
-        "max": Key("vector"),
-        "wall_rows": Key("int", 3, lambda v: None if v >= 1 else "must be >= 1"),
-        "pressure_rows": Key("int", 1, lambda v: None if v >= 1 else "must be >= 1"),
-        "open_top": Key("bool", True),
+        "min": Key("vector", unit="m", doc="lower corner of the fluid domain (inside the walls)"),
+        "max": Key("vector", unit="m", doc="upper corner of the fluid domain; larger than min in every direction"),
+        "wall_rows": Key("int", 3, at_least_one, doc="rows of wall particles around the domain (pressure rows plus "
+                         "dummy rows); at least pressure_rows + floor(re_number_density)"),
+        "pressure_rows": Key("int", 1, at_least_one, doc="wall rows next to the fluid that take part in the "
+                             "pressure equation; <= wall_rows"),
+        "open_top": Key("bool", True, doc="no wall row along the top"),
     },
     "time": {
-        "end_time": Key("float", REQUIRED, positive),
-        "step": Key("float", REQUIRED, positive),
-        "adaptive": Key("bool", False),
-        "courant": Key("float", 0.2, in_range(1e-6, 1.0)),
-        "diffusion_number": Key("float", 0.5, in_range(1e-6, 1.0)),
-        "output_interval": Key("float", REQUIRED, positive),
+        "end_time": Key("float", REQUIRED, positive, unit="s", doc="simulated time of the run"),
+        "step": Key("float", REQUIRED, positive, unit="s", doc="the fixed time step, or the largest one when adaptive; "
+                    "a fixed step beyond the Courant or viscous limit is refused (mps run --force runs anyway)"),
+        "adaptive": Key("bool", False, doc="take the largest step <= time.step within the Courant and explicit-"
+                        "viscosity limits"),
+        "courant": Key("float", 0.2, in_range(1e-6, 1.0), doc="Courant number: dt <= courant l0 / max|u|"),
+        "diffusion_number": Key("float", 0.5, in_range(1e-6, 1.0),
+                                doc="explicit viscosity limit: dt <= diffusion_number lambda / (2 d nu_max)"),
+        "output_interval": Key("float", REQUIRED, positive, unit="s",
+                               doc="time between HDF5 / VTU snapshots; >= time.step"),
     },
     "solver": {
-        "re_number_density": Key("float", 2.1, in_range(1.0, 10.0)),
-        "re_laplacian": Key("float", 3.1, in_range(1.0, 10.0)),
-        "free_surface_threshold": Key("float", 0.97, in_range(0.0, 1.0)),
-        "neighbor_count_threshold": Key("float", 0.0, in_range(0.0, 1.0)),
-        "pressure_source": Key("choice", "mixed", choices=PRESSURE_SOURCES),
-        "relaxation": Key("float", None, in_range(0.0, 1.0)),
-        "compressibility": Key("float", 1.0e-9, non_negative),
-        "clip_negative_pressure": Key("bool", True),
-        "gradient_correction": Key("bool", True),
-        "linear_solver": Key("choice", "amg", choices=LINEAR_SOLVERS),
-        "tolerance": Key("float", 1.0e-6, in_range(1e-16, 0.1)),  # README, Performance: what validation needs
-        "max_iterations": Key("int", 2000, lambda v: None if v >= 1 else "must be >= 1"),
-        "collision_distance": Key("float", 0.9, in_range(0.0, 1.0)),
-        "restitution": Key("float", 0.2, in_range(0.0, 1.0)),
-        "viscosity_average": Key("choice", "particle", choices=VISCOSITY_AVERAGES),
-        "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES),
-        # default: "implicit" when a material has a yield stress, else "explicit" (resolved in parse_case)
-        "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES),
-        # implicit viscous solve: with the last step's pressure gradient (incremental, viscous.py) or without
-        "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES),
-        # implicit viscous solve: relative residual of each velocity component (README, Performance)
-        "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1)),
-        # yield-stress materials: time constant (s) of the filtered velocity of the shear rate (rheology.py); 0: off
-        "shear_rate_filter": Key("float", 0.0, non_negative),
+        "re_number_density": Key("float", 2.1, in_range(1.0, 10.0), unit="l0",
+                                 doc="kernel radius of the particle number density and the gradient"),
+        "re_laplacian": Key("float", 3.1, in_range(1.0, 10.0), unit="l0",
+                            doc="kernel radius of the Laplacian (pressure equation, viscosity); >= re_number_density"),
+        "free_surface_threshold": Key("float", 0.97, in_range(0.0, 1.0),
+                                      doc="beta: a particle with n* < beta n0 is on the free surface (P = 0)"),
+        "neighbor_count_threshold": Key("float", 0.0, in_range(0.0, 1.0),
+                                        doc="the surface also needs fewer than this x N0 neighbours (0: off)"),
+        "pressure_source": Key("choice", "mixed", choices=PRESSURE_SOURCES,
+                               doc="source of the pressure equation: number-density deviation, or mixed with the "
+                                   "velocity divergence (Tanaka & Masunaga 2010)"),
+        "relaxation": Key("float", None, in_range(0.0, 1.0), default_doc="0.2 (number_density), 0.01 (mixed)",
+                          doc="gamma, weight of the number-density term of the source"),
+        "compressibility": Key("float", 1.0e-9, non_negative, unit="1/Pa",
+                               doc="alpha, diagonal term of the pressure equation"),
+        "clip_negative_pressure": Key("bool", True, doc="set negative pressures to 0 after the solve"),
+        "gradient_correction": Key("bool", True, doc="corrected pressure gradient (Khayyer & Gotoh 2011) away from "
+                                   "the free surface; false: the standard MPS gradient"),
+        "linear_solver": Key("choice", "amg", choices=LINEAR_SOLVERS,
+                             doc="solver of the pressure equation (amg: pyamg-preconditioned CG)"),
+        "tolerance": Key("float", 1.0e-6, in_range(1e-16, 0.1), doc="relative residual of the pressure solve"),
+        "max_iterations": Key("int", 2000, at_least_one, doc="iterations of the pressure solve before the run stops "
+                              "as failed"),
+        "collision_distance": Key("float", 0.9, in_range(0.0, 1.0), unit="l0",
+                                  doc="particles closer than this are pushed apart (0: off)"),
+        "restitution": Key("float", 0.2, in_range(0.0, 1.0), doc="coefficient of restitution of that collision"),
+        "viscosity_average": Key("choice", "particle", choices=VISCOSITY_AVERAGES,
+                                 doc="viscosity of a pair of particles: each its own (the paper's eq. 2), or the "
+                                     "arithmetic or harmonic mean"),
+        "density_average": Key("choice", "pairwise", choices=DENSITY_AVERAGES,
+                               doc="density in the pressure gradient of a pair of particles of two materials"),
+        "viscosity_scheme": Key("choice", None, choices=VISCOSITY_SCHEMES,
+                                default_doc="implicit with a yield-stress material, else explicit",
+                                doc="viscous term: explicit (the paper's eq. 2) or backward Euler (viscous.py)"),
+        "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES,
+                                doc="implicit: the last step's pressure gradient in the viscous solve, neighbour-"
+                                    "averaged (previous), raw (incremental), or none"),
+        "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1),
+                                 doc="implicit: relative residual of each velocity component's solve"),
+        "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
+                                 doc="yield-stress materials: time constant of the low-pass filter of the velocity "
+                                     "whose shear rate the yield law uses (0: off)"),
     },
     "output": {
-        "vtu": Key("bool", True),
-        "hdf5_compression": Key("bool", False),
+        "vtu": Key("bool", True, doc="write a VTU file per snapshot and a PVD series (ParaView); false: HDF5 only "
+                   "(mps export writes them later)"),
+        "hdf5_compression": Key("bool", False, doc="gzip the HDF5 snapshots"),
     },
 }
 MATERIAL_KEYS = {
-    "density": Key("float", REQUIRED, positive, doc="kg/m^3"),
-    "kinematic_viscosity": Key("float", REQUIRED, non_negative, doc="m^2/s"),
-    "rheology": Key("table", None, doc="[materials.<name>.rheology], RHEOLOGY_KEYS"),
+    "density": Key("float", REQUIRED, positive, unit="kg/m^3", doc="density (liquefied: the saturated density)"),
+    "kinematic_viscosity": Key("float", REQUIRED, non_negative, unit="m^2/s",
+                               doc="nu; the Newtonian viscosity, or the liquefied model's viscosity"),
+    "rheology": Key("table", None, doc="[materials.<name>.rheology] (below); default newtonian"),
 }
 # [materials.<name>.rheology]; every key but `model` belongs to the models of MODEL_KEYS: "liquefied"
 # (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
@@ -291,21 +322,39 @@ SOLIDIFICATIONS = ("rigid", "dilatant")  # critical_shear_strain: nu = max_visco
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
 DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic viscosity (1e9 x water's)
 RHEOLOGY_KEYS = {
-    "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS),
-    "consolidation_coefficient": Key("float", None, positive, doc="c_v, m^2/s"),
-    "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0), doc="u_e0 / sigma'_v0"),
-    "initial_pore_pressure": Key("choice", "geostatic", choices=PORE_PRESSURE_PROFILES),
-    "overburden_response": Key("choice", "none", choices=OVERBURDEN_RESPONSES),
-    "yield_stress": Key("float", None, non_negative, doc="tau_y, Pa"),
-    "plastic_viscosity": Key("float", None, non_negative, doc="nu_p, kinematic, m^2/s"),
-    "regularization": Key("float", DEFAULT_REGULARIZATION, positive, doc="Papanastasiou m, s"),
-    "max_viscosity": Key("float", DEFAULT_MAX_VISCOSITY, positive, doc="cap on nu_eff, m^2/s"),
-    "friction_angle": Key("float", None, lambda v: None if 0.0 <= v < 90.0 else "must lie in [0, 90) degrees",
-                          doc="phi, degrees"),
-    "critical_shear_strain": Key("float", None, positive, doc="gamma_c, accumulated shear strain of solidification"),
-    "effective_stress": Key("choice", "geostatic", choices=EFFECTIVE_STRESSES),
-    "solidification": Key("choice", "rigid", choices=SOLIDIFICATIONS),
-    "water_level": Key("float", None, doc="m, height of the free water surface (effective_stress = \"pressure\")"),
+    "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS,
+                 doc="newtonian (constant nu), liquefied (excess pore pressure that consolidates; consolidation.py), "
+                     "or bingham (yield stress; rheology.py)"),
+    "consolidation_coefficient": Key("float", None, positive, unit="m^2/s", default_doc="required (liquefied)",
+                                     doc="c_v of Terzaghi's consolidation equation"),
+    "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0),
+                                       doc="u_e0 / sigma'_v0 at t = 0 (1: fully liquefied)"),
+    "initial_pore_pressure": Key("choice", "geostatic", choices=PORE_PRESSURE_PROFILES,
+                                 doc="profile of u_e0 with depth: the geostatic effective stress, or uniform"),
+    "overburden_response": Key("choice", "none", choices=OVERBURDEN_RESPONSES,
+                               doc="u_e as the particle's overburden changes: kept (none), or following the "
+                                   "vertical stress (undrained, B = 1)"),
+    "yield_stress": Key("float", None, non_negative, unit="Pa", default_doc="required (bingham)",
+                        doc="tau_y of the Bingham model"),
+    "plastic_viscosity": Key("float", None, non_negative, unit="m^2/s", default_doc="the material's "
+                             "kinematic_viscosity", doc="nu_p, kinematic plastic viscosity of the Bingham model"),
+    "regularization": Key("float", DEFAULT_REGULARIZATION, positive, unit="s",
+                          doc="Papanastasiou (1987) exponent m of the regularised yield stress"),
+    "max_viscosity": Key("float", DEFAULT_MAX_VISCOSITY, positive, unit="m^2/s",
+                         doc="cap on the effective kinematic viscosity; >= the plastic / kinematic viscosity"),
+    "friction_angle": Key("float", None, rule("[0, 90)", lambda v: None if 0.0 <= v < 90.0 else
+                          "must lie in [0, 90) degrees"), unit="deg", default_doc="none: no yield stress",
+                          doc="phi: yield stress tau_y = max(sigma' - u_e, 0) tan(phi) (Mohr-Coulomb)"),
+    "critical_shear_strain": Key("float", None, positive, default_doc="none: never",
+                                 doc="gamma_c: accumulated shear strain beyond which the sand solidifies"),
+    "effective_stress": Key("choice", "geostatic", choices=EFFECTIVE_STRESSES,
+                            doc="sigma' of the yield stress: the geostatic sigma'_v0 - u_e, or the current pressure "
+                                "less the hydrostatic pore water pressure and u_e"),
+    "solidification": Key("choice", "rigid", choices=SOLIDIFICATIONS,
+                          doc="what gamma_c does: rigid (nu = max_viscosity from then on) or dilatant (u_e = 0: "
+                              "drained)"),
+    "water_level": Key("float", None, unit="m", default_doc="the top of the highest block of another material",
+                       doc="height of the free water surface (effective_stress = \"pressure\")"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
                   "overburden_response")
@@ -314,15 +363,14 @@ LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critica
                    "water_level", "solidification")  # liquefied: the Mohr-Coulomb yield stress
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
-BLOCK_KEYS = {"material": Key("str"), "min": Key("vector"), "max": Key("vector")}
+BLOCK_KEYS = {"material": Key("str", doc="a [materials.<name>] name"),
+              "min": Key("vector", unit="m", doc="lower corner of the block"),
+              "max": Key("vector", unit="m", doc="upper corner of the block, inside the tank; blocks must not overlap")}
 
 
-def _non_negative_times(v):
-    return None if all(t >= 0 for t in v) else "times must be >= 0 s"
-
-
-def _window(v):
-    return None if 0 <= v[0] < v[1] else "must be [d0, d1] with 0 <= d0 < d1 (m behind boundary A)"
+_non_negative_times = rule("each >= 0", lambda v: None if all(t >= 0 for t in v) else "times must be >= 0 s")
+_window = rule("[d0, d1], 0 <= d0 < d1 <= |upstream_end - boundary_a|",
+               lambda v: None if 0 <= v[0] < v[1] else "must be [d0, d1] with 0 <= d0 < d1 (m behind boundary A)")
 
 
 # [postprocess]: what `mps postprocess` measures (mps_cli/postprocess/). Every key is optional; the lateral-spreading

@@ -1,0 +1,35 @@
+"""docs/case-reference.md is generated from the schema in mps_cli/case.py and must match it."""
+
+from __future__ import annotations
+
+from mps_cli import case as c
+from mps_cli import casedoc
+
+from .helpers import ROOT
+
+PAGE = ROOT / "docs" / "case-reference.md"
+
+
+def test_generated_page_is_up_to_date():
+    assert PAGE.read_text() == casedoc.render(), "regenerate: python -m mps_cli.casedoc > docs/case-reference.md"
+    assert casedoc.main(["--check", str(PAGE)]) == 0
+
+
+def test_every_schema_key_is_on_the_page_with_a_description():
+    text = PAGE.read_text()
+    tables = [k for _, _, k, _ in casedoc.TABLES]
+    for keys in tables:
+        for name, key in keys.items():
+            assert f"| `{name}` |" in text
+            assert key.doc, f"{name}: the schema key has no description"
+    # every table of the schema is on the page
+    covered = {id(k) for k in tables}
+    for keys in [*c.SCHEMA.values(), c.MATERIAL_KEYS, c.RHEOLOGY_KEYS, c.BLOCK_KEYS, c.POSTPROCESS_KEYS,
+                 c.REFERENCE_KEYS, c.EXPERIMENT_KEYS, c.PAPER_MPS_KEYS]:
+        assert id(keys) in covered
+
+
+def test_check_fails_on_a_stale_page(tmp_path):
+    stale = tmp_path / "case-reference.md"
+    stale.write_text(casedoc.render().replace("| `spacing` |", "| `spacng` |"))
+    assert casedoc.main(["--check", str(stale)]) == 1
