@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Regenerate every figure of the docs (docs/figures/) and the tables the validation pages quote, from fresh runs.
+#
+#   scripts/make_figures.sh [RUNS_DIR]          (default RUNS_DIR: runs/figures; every run is redone)
+#   ONLY="dambreak hamada1998" scripts/make_figures.sh    one or more of the parts below
+#
+# Parts, in order (wall times on the 2-core development machine are in docs/figures/make_figures_times.txt,
+# written by the last full run):
+#   dambreak     cases/dambreak.toml to 0.24 s -> dambreak_front.png, dambreak_summary.json
+#   hamada1998   cases/hamada1998.toml (scripts/hamada_figures.sh) -> hamada1998_{particles_t1.0,displacement,
+#                profile}.png, hamada1998_summary.json, hamada1998_table.txt; then mps animate ->
+#                hamada1998_animation.gif
+#   liquefied    cases/hamada1998_liquefied.toml to 10 s (scripts/hamada_figures.sh --liquefied) ->
+#                hamada1998_liquefied_*.png / .json / .txt
+#   sweep        the sand-viscosity sweep (scripts/hamada_sweep.sh, five runs) -> sweep_hamada1998_nu.{csv,png}
+#   tradeoff     scripts/liquefied_tradeoff.py over the measured variants -> liquefied_tradeoff.png
+set -euo pipefail
+cd "$(dirname "$0")/.."
+MPS=${MPS:-mps}
+PY=${PYTHON:-python}
+RUNS=${1:-runs/figures}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff}
+FIG=docs/figures
+TIMES=$FIG/make_figures_times.txt
+mkdir -p "$RUNS" "$FIG"
+want() { [[ " $ONLY " == *" $1 "* ]]; }
+t_all=$(date +%s)
+: > "$RUNS/times.txt"
+stamp() { echo "$1: $(( $(date +%s) - $2 )) s wall" | tee -a "$RUNS/times.txt"; }
+
+if want dambreak; then
+  t0=$(date +%s)
+  "$MPS" run cases/dambreak.toml --set time.end_time=0.24 --set output.vtu=false --out "$RUNS/dambreak" --overwrite -q
+  "$MPS" postprocess "$RUNS/dambreak" > "$FIG/dambreak_table.txt"
+  cp "$RUNS/dambreak/post/dambreak.png" "$FIG/dambreak_front.png"
+  cp "$RUNS/dambreak/post/summary.json" "$FIG/dambreak_summary.json"
+  stamp dambreak "$t0"
+fi
+if want hamada1998; then
+  t0=$(date +%s)
+  MPS=$MPS scripts/hamada_figures.sh "$RUNS/hamada1998"
+  "$MPS" animate "$RUNS/hamada1998" --colour material --out "$FIG/hamada1998_animation.gif" --overwrite
+  stamp hamada1998 "$t0"
+fi
+if want liquefied; then
+  t0=$(date +%s)
+  MPS=$MPS scripts/hamada_figures.sh --liquefied "$RUNS/hamada1998_liquefied"
+  stamp liquefied "$t0"
+fi
+if want sweep; then
+  t0=$(date +%s)
+  rm -rf "$RUNS/sweep_hamada1998_nu"
+  PYTHON=$PY sh scripts/hamada_sweep.sh -j 2 -o "$RUNS/sweep_hamada1998_nu" | tee "$FIG/sweep_hamada1998_nu.md"
+  cp "$RUNS/sweep_hamada1998_nu/summary/compare.csv" "$FIG/sweep_hamada1998_nu.csv"
+  cp "$RUNS/sweep_hamada1998_nu/summary/compare_lateral.png" "$FIG/sweep_hamada1998_nu.png"
+  stamp sweep "$t0"
+fi
+if want tradeoff; then
+  t0=$(date +%s)
+  "$PY" scripts/liquefied_tradeoff.py --out "$FIG/liquefied_tradeoff.png"
+  stamp tradeoff "$t0"
+fi
+stamp "all ($ONLY)" "$t_all"
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff" ]]; then
+  { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
+fi
+echo "figures in $FIG/ (runs in $RUNS/)"
