@@ -27,7 +27,7 @@ class CaseError(ValueError):
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Rheology:
-    """``[materials.<name>.rheology]``: the material's model (README, "Consolidation of liquefied sand").
+    """``[materials.<name>.rheology]``: the material's model (docs/rheology.md).
 
     ``newtonian`` (default): the constant ``kinematic_viscosity``. ``liquefied``:
     the same viscosity (coupled to the pore pressure only with a friction angle) plus an excess
@@ -394,7 +394,7 @@ POSTPROCESS_KEYS = {
     "slope_window": Key("floats", None, _window, length=2, unit="m", default_doc="[0.0, 0.3]",
                         doc="[d0, d1] behind A over which the surface slope is fitted"),
     "plateau_window": Key("floats", None, _window, length=2, unit="m",
-                          default_doc="[0.5, extent - 0.1]",
+                          default_doc="[0.4, extent - 0.2], extent = |upstream_end - boundary_a|",
                           doc="[d0, d1] behind A over which the far-field (plateau) displacement is averaged"),
 }
 LATERAL_ONLY = ("upstream_end", "slope_window", "plateau_window")  # only used with postprocess.boundary_a

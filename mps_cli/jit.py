@@ -1,8 +1,7 @@
 """numba options shared by the kernels.
 
 A first `mps run` on a machine compiles every kernel it calls (30 s at first),
-so the options are chosen for compile time as well as run time (README,
-Performance):
+so the options are chosen for compile time as well as run time (docs/performance.md):
 
 * ``PRANGE``: the ``parallel=`` option of the parallel kernels. It
   parallelises the explicit ``prange`` loops only. ``parallel=True`` also

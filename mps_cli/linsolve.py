@@ -190,7 +190,7 @@ class JacobiCG(LinearSolver):
 # the V-cycle and the conjugate-gradient loop run in numba, with a
 # weighted-Jacobi smoother so every sweep is a parallel SpMV (_csr_axpy). pyamg's own
 # cycle is serial Gauss-Seidel driven from Python, about 1.5 ms per cycle at
-# 8k unknowns; this one is several times cheaper (see README, Performance).
+# 8k unknowns; this one is several times cheaper (see docs/performance.md).
 # ---------------------------------------------------------------------------
 
 

@@ -101,7 +101,7 @@ def _scan(pos, cc, cell_start, order, ncell, reach, r2_big, r2_small, buf, cnt, 
         cnt_s[i] = ks
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def _compact(buf, cnt, start, index):
     for i in prange(cnt.shape[0]):
         s = start[i]

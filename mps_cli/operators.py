@@ -162,7 +162,7 @@ def divergence(pos, vel, kind, start, index, re, n0):
     return out
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def local_minimum(pos, pressure, kind, start, index, re):
     """P^_i: the minimum pressure (Pa) of i and its non-dummy neighbours within re."""
     n = pos.shape[0]
@@ -342,7 +342,7 @@ def collision_velocity_change(pos, vel, kind, rho, start, index, distance, resti
     return dv
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def wall_density(pos, kind, rho, start, index, re):
     """Density (kg/m^3) given to wall particles: the w-weighted mean of their fluid neighbours.
 

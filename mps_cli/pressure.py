@@ -41,7 +41,7 @@ from .jit import PRANGE
 from .operators import DUMMY, distance2, weight
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def free_surface(kind, n_star, count, n0, beta, n_count0, theta):
     """True for particles that get P = 0: n* < beta n0 (and N < theta N0 if theta > 0)."""
     n = kind.shape[0]
@@ -58,7 +58,7 @@ def free_surface(kind, n_star, count, n0, beta, n_count0, theta):
     return out
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def source_term(kind, n_star, div_u, n0, dt, gamma, mixed):
     """Right-hand side b_i (1/s^2) of the pressure equation; see the module docstring."""
     n = kind.shape[0]

@@ -92,7 +92,7 @@ sequence): a steady flow keeps its shear rate after ~T_f, a zero-mean
 oscillation of period P << T_f is cut by about P / (2 pi T_f). (Taking the
 smaller of the filtered and the instantaneous rate instead, so that a
 decelerating flow would not remember its faster past, stops a Bingham slump
-short and thick, 12-14% above Liu & Mei's profile: README, Method.) The shear
+short and thick, 12-14% above Liu & Mei's profile: docs/method.md.) The shear
 strain of solidification accumulates the filtered rate too. ubar is state,
 written to the snapshots (``filtered_velocity``) and restored by ``--resume``.
 

@@ -43,7 +43,7 @@ VISCOSITY_MODES = {"particle": 0, "arithmetic": 1, "harmonic": 2}
 
 
 # --------------------------------------------------------------- time integration kernels
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def predict(pos, vel, acc, kind, gravity, dt):
     """Prediction (paper eq. 2): u* = u + dt (a + g), x* = x + dt u* for fluid particles; walls stay."""
     n, dim = pos.shape
@@ -58,7 +58,7 @@ def predict(pos, vel, acc, kind, gravity, dt):
     return u_star, x_star
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def correct(x_star, u_star, acc_p, kind, dt):
     """Correction (paper eq. 1): u = u* + dt a_p, x = x* + dt^2 a_p; returns (u, x, squared fluid speeds m^2/s^2)."""
     n, dim = x_star.shape
@@ -77,7 +77,7 @@ def correct(x_star, u_star, acc_p, kind, dt):
     return vel, pos, speed2
 
 
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (README, Performance)
+@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
 def displacement2(pos, ref):
     """|pos_i - ref_i|^2 (m^2) per particle (the maximum is taken outside: numba's max drags in error-message code)."""
     n, dim = pos.shape

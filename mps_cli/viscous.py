@@ -48,7 +48,7 @@ the raw gradient is used (no average): the textbook incremental scheme, in
 which the correction applies dt (a^{n+1} - a^n) on top of the viscous solve;
 a particle-scale gradient pattern that persists from step to step (a frozen,
 disordered arrangement of very viscous sand) then cancels, where the average
-lets it through every step (README, Known limitations). With ``"none"`` the
+lets it through every step (docs/limitations.md). With ``"none"`` the
 solve sees u + dt g only (the split of earlier versions).
 
 Boundaries: wall and dummy particles are Dirichlet, u* = their own velocity

@@ -21,7 +21,7 @@ With --profile DY (m), also each region's velocity profile: the mean horizontal 
 (mm/s) of the material's particles in bands DY high from the floor up, the bottom particle rows included
 (where the flow slips over the floor, or shears through its depth).
 
-README, Known limitations ("Bingham deposits creep"), quotes it for the 20 s hamada1998_liquefied run.
+docs/limitations.md ("Bingham deposits creep"), quotes it for the 20 s hamada1998_liquefied run.
 """
 
 from __future__ import annotations

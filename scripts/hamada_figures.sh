@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate the README's Hamada & Wakamatsu (1998) figures and table:
+# Regenerate the docs' Hamada & Wakamatsu (1998) figures and table:
 #   scripts/hamada_figures.sh [RUN_DIR]              run cases/hamada1998.toml (about 1 min on 2 cores), postprocess
 #   scripts/hamada_figures.sh --liquefied [RUN_DIR]  the same for cases/hamada1998_liquefied.toml (10 s, about
 #                                                    13 min on one core; no VTU files)

@@ -1,5 +1,5 @@
 #!/bin/sh
-# The README's sweep: the sand viscosity of cases/hamada1998.toml over 1e-3 ... 1e-1 m^2/s, then its table.
+# The docs' sweep: the sand viscosity of cases/hamada1998.toml over 1e-3 ... 1e-1 m^2/s, then its table.
 #
 #   scripts/hamada_sweep.sh [-j JOBS] [-o SWEEP_DIR]     (default SWEEP_DIR: sweeps/hamada1998_nu)
 #

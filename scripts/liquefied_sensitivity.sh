@@ -3,7 +3,7 @@
 #   scripts/liquefied_sensitivity.sh [-j JOBS] [-o SWEEP_DIR]      (default SWEEP_DIR: sweeps/hamada1998_liquefied)
 # Runs `mps sweep` over c_v = 1e-2, 5e-2 m^2/s x phi = 25, 30, 35 degrees (six runs of the case's 10 s, about
 # 13 min each on one core; completed runs are skipped, so rerun to resume), without VTU files, then prints the
-# README's table: displacement at A, plateau displacement and slope behind A at 1, 2, 4, 10 s and the fastest
+# docs' table: displacement at A, plateau displacement and slope behind A at 1, 2, 4, 10 s and the fastest
 # and the 99th-percentile sand particle speed at the end.
 set -e
 here=$(dirname "$0")

@@ -11,7 +11,7 @@ postprocess`` reports them: from the record of measured runs (``--record``, one 
 bands (A 0.26 +- 0.04 m, slope 25 +- 4 deg; PAPER.md, Hamada & Wakamatsu 1998) is drawn as a box.
 
 It prints every point and a least-squares line disp_a = a + b slope through them, with the displacement that
-line gives at 25 deg: the trade-off between run-out and slope that the variants share (README, Validation,
+line gives at 25 deg: the trade-off between run-out and slope that the variants share (docs/validation/,
 "hamada1998_liquefied against the experiment's final state").
 """
 

@@ -8,7 +8,7 @@ For the fluid particles of MATERIAL with x in [X0, X1] and height below BELOW (m
 mean of P - rho_w |g| (s - y), s the highest such particle of the window's column plus l0/2 (the local water
 surface, mass-based as in the hydrostatic tests), then the mean and standard deviation over the snapshots.
 Written for the water in front of boundary A in the hamada1998 cases (the defaults), where the pressure the
-liquefied sand's strength is made from comes from (README, Known limitations).
+liquefied sand's strength is made from comes from (docs/limitations.md).
 
 --per-step runs CASE (no output written) and takes the same window after every step from --from on; it prints
 the mean and standard deviation, the standard deviation of the step-to-step change and the lag-1
@@ -20,7 +20,7 @@ sand layer 0.3 m deep under 0.15 m of water over the whole tank: the same tank w
 --set overrides to its case.toml, runs --steps steps of the snapshot's dt (nothing written) and prints, per
 material over the second half of the steps: the rms of each particle's step-to-step pressure change, the median
 over the particles of their pressure's standard deviation, and the median, 99th percentile and largest speed at
-the end. The per-step noise of a late, nearly still state (README, Known limitations).
+the end. The per-step noise of a late, nearly still state (docs/limitations.md).
 """
 
 from __future__ import annotations

@@ -5,11 +5,11 @@
     python scripts/rest_noise.py RUN_DIR [RUN_DIR ...] [--from 1] [--to 3]
 
 For the snapshots with ``--from`` <= t <= ``--to`` (s) it prints, from the ``[postprocess] material`` columns
-of ``post/curves.csv`` (README, Post-processing, "Definitions"), the range and the median (mm/s) of
+of ``post/curves.csv`` (docs/user-guide/postprocess.md, "Definitions"), the range and the median (mm/s) of
 the fastest particle's speed and of the 99th percentile of the speeds at the instant, and of the same two
 for the mean velocity over the last ``rest_window`` (snapshots less than one window after t = 0 have none).
 On ``cases/liquefied_still_bed.toml`` (sand at rest under still water) that is the MPS rest noise a
-"stopped" sand is judged against (README, Method, "hamada1998_liquefied").
+"stopped" sand is judged against (docs/method.md, "hamada1998_liquefied").
 """
 
 from __future__ import annotations

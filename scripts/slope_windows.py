@@ -19,7 +19,7 @@ For every post-processed time, from the surface profile of ``post/profile.csv``
   deposit beyond the displaced A is left out.
 
 Angles in degrees, positive when the surface falls in the flow direction. The
-README quotes the hamada1998_liquefied figures (Validation, "hamada1998_liquefied
+docs/validation/hamada1998-liquefied.md quotes the hamada1998_liquefied figures ( "hamada1998_liquefied
 against the experiment's final state").
 """
 

@@ -1,4 +1,4 @@
-"""Print a sweep summary (SWEEP_DIR/summary/compare.csv) as a Markdown table, as in the README.
+"""Print a sweep summary (SWEEP_DIR/summary/compare.csv) as a Markdown table, as in the docs (docs/sweeps.md).
 
     python scripts/sweep_table.py SWEEP_DIR/summary/compare.csv [--param KEY ...] [--speed]
 

@@ -1,4 +1,4 @@
-"""scripts/bench.py keeps working (a smoke run, not a timing test: the figures live in the README)."""
+"""scripts/bench.py keeps working (a smoke run, not a timing test: the figures live in docs/performance.md)."""
 
 import json
 import subprocess

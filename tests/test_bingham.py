@@ -410,7 +410,7 @@ BIN = 5  # columns (of width l0) averaged into one height: a single column's top
 MIDDLE = (0.25, 0.75)  # the middle of the deposit, as fractions of the front position x_N
 HEIGHT_TOLERANCE = 0.10  # relative, the issue's target
 STOPPED_SPEED = 0.02  # m/s: "stopped" = every particle slower than this over the last 0.5 s (the collapse peaks at
-#                       0.6 m/s; sqrt(g H0) = 1.7 m/s); the residual is the particle-scale noise of MPS (README)
+#                       0.6 m/s; sqrt(g H0) = 1.7 m/s); the residual is the particle-scale noise of MPS (docs/validation/bingham-slump.md)
 
 
 def deposit_profile(position, l0):
@@ -590,7 +590,7 @@ def test_a_drained_face_is_weaker_with_the_current_effective_stress():
     tau_y = gamma' z tan(phi) = 0.58 gamma' z against the gamma' z / 2 a vertical face needs: the face should stand,
     with a margin of only 1.15, and the regularised law creeps (front +0.015 m in 1 s; +0.008 m before the
     pressure in the viscous solve, viscous.py, when part of the weight hung on the wall). With the current effective
-    stress the block creeps out at its foot (+0.032 m in 1 s) but does not collapse as Rankine has it (README,
+    stress the block creeps out at its foot (+0.032 m in 1 s) but does not collapse as Rankine has it (docs/limitations.md,
     Known limitations). What is tested is the direction: the face is weaker with the current effective stress, by
     more than a particle spacing in 1 s."""
     out = {}

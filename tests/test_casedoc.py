@@ -33,3 +33,12 @@ def test_check_fails_on_a_stale_page(tmp_path):
     stale = tmp_path / "case-reference.md"
     stale.write_text(casedoc.render().replace("| `spacing` |", "| `spacng` |"))
     assert casedoc.main(["--check", str(stale)]) == 1
+
+
+def test_documented_defaults_of_the_postprocess_windows_match_the_code():
+    from mps_cli.postprocess import surface as sf
+
+    keys = c.POSTPROCESS_KEYS
+    assert keys["slope_window"].default_doc == f"[{sf.SLOPE_WINDOW[0]}, {sf.SLOPE_WINDOW[1]}]"
+    assert keys["plateau_window"].default_doc.startswith(f"[{sf.PLATEAU_START}, extent - {sf.PLATEAU_END_MARGIN}]")
+    assert keys["rest_window"].default_doc == f"{c.DEFAULT_REST_WINDOW}"

@@ -338,7 +338,7 @@ def test_undrained_response_keeps_flowing_liquefied_sand_at_the_pore_pressure_of
 
 def test_creep_diagnostics_script_reports_each_region(tmp_path):
     """scripts/creep_diagnostics.py on a short liquefied-layer run: one line per non-empty region (a smoke test;
-    the README's figures are from the 20 s hamada1998_liquefied run)."""
+    the the docs' figures are from the 20 s hamada1998_liquefied run)."""
     run_case(layer_case(0.01, 0.02, end_time=0.01, output_interval=0.005), tmp_path / "run", quiet=True)
     script = ROOT / "scripts" / "creep_diagnostics.py"
     out = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--window", "0.005",

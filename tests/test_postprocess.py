@@ -45,7 +45,7 @@ def lateral_raw(name="synthetic", nu=1e-2, times=(0.5,)):
 
 
 def write_run(path: Path, raw: dict, snapshots, command=None, completed=True):
-    """A run directory laid out as `mps run` writes it (README, Output layout), written directly with h5py;
+    """A run directory laid out as `mps run` writes it (docs/user-guide/outputs.md), written directly with h5py;
     snapshots: [(time s, position (N, dim) m, velocity (N, dim) m/s or None)]."""
     case = parse_case(raw, "synthetic")
     p = build_particles(case)
@@ -284,7 +284,7 @@ def test_slope_windows_script_reads_the_three_windows(tmp_path):
 
 def test_pressure_noise_late_mode_runs_from_the_last_snapshot(tmp_path_factory):
     """scripts/pressure_noise.py --late RUN_DIR: a few steps from the run's last snapshot, one line per material
-    (a smoke test on the dam-break validation run; the README's figures are from hamada1998_liquefied)."""
+    (a smoke test on the dam-break validation run; the the docs' figures are from hamada1998_liquefied)."""
     run = cached_run(tmp_path_factory, CASES / "dambreak.toml", DAMBREAK_VALIDATION)
     script = Path(__file__).resolve().parent.parent / "scripts" / "pressure_noise.py"
     out = subprocess.run([sys.executable, str(script), "--late", str(run), "--steps", "4"],

@@ -77,7 +77,7 @@ def hydrostatic_paper():
     "hydrostatic",
     pytest.param("hydrostatic_paper", marks=pytest.mark.xfail(
         reason="realisation-dependent with the standard gradient: the noise (next tests) moves the mean by a few "
-               "per cent with the thread count or the averaging window; README, Known limitations", strict=False)),
+               "per cent with the thread count or the averaging window; docs/limitations.md", strict=False)),
 ])
 def test_hydrostatic_pressure(which, request):
     l0, rec = request.getfixturevalue(which)
@@ -109,8 +109,7 @@ def test_hydrostatic_surface_still(hydrostatic):
 
 
 @pytest.mark.xfail(reason="known defect of the paper's standard gradient: particle-scale noise (rms 0.06-0.09 m/s, "
-                   "single particles 0.4-1.5 m/s at the surface); the default scheme passes (test above); README, "
-                   "Known limitations", strict=False)
+                   "single particles 0.4-1.5 m/s at the surface); the default scheme passes (test above); docs/limitations.md", strict=False)
 def test_hydrostatic_surface_still_paper_scheme(hydrostatic_paper):
     l0, rec = hydrostatic_paper
     _check_still(rec, l0)

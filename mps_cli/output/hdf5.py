@@ -1,6 +1,6 @@
 """The canonical output: ``particles.h5``.
 
-Layout (documented in the README; fields may be added, never renamed)::
+Layout (documented in docs/user-guide/outputs.md; fields may be added, never renamed)::
 
     /particles/material   (N,) int32   index into the attribute material_names (-1: wall)
     /particles/kind       (N,) int8    0 fluid, 1 wall (pressure equation), 2 dummy
