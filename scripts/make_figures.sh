@@ -14,6 +14,17 @@
 #                hamada1998_liquefied_*.png / .json / .txt
 #   sweep        the sand-viscosity sweep (scripts/hamada_sweep.sh, five runs) -> sweep_hamada1998_nu.{csv,png}
 #   tradeoff     scripts/liquefied_tradeoff.py over the measured variants -> liquefied_tradeoff.png
+# Every image the README and docs/ show, one per line (tests/test_docs.py checks the docs show no other):
+# FIGURE dambreak_front.png
+# FIGURE hamada1998_particles_t1.0.png
+# FIGURE hamada1998_displacement.png
+# FIGURE hamada1998_profile.png
+# FIGURE hamada1998_animation.gif
+# FIGURE hamada1998_liquefied_particles_t10.0.png
+# FIGURE hamada1998_liquefied_displacement.png
+# FIGURE hamada1998_liquefied_profile.png
+# FIGURE sweep_hamada1998_nu.png
+# FIGURE liquefied_tradeoff.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}

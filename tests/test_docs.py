@@ -166,3 +166,13 @@ def test_readme_setup_commands_are_the_ones_ci_runs():
     # .ci/run: a fresh venv, the project with its test extra, then the README's test command
     assert any(re.search(r'pip install\b.*-e "\.\[test\]"', line) for line in ci), ".ci/run no longer installs .[test]"
     assert "python -m pytest -q" in [line.strip() for line in ci], ".ci/run no longer runs python -m pytest -q"
+
+
+def test_every_image_in_the_docs_is_made_by_make_figures():
+    """No figure in the docs without the command that made it: every image README.md and docs/ show is one that
+    scripts/make_figures.sh lists (and regenerates), and every one it lists is in docs/figures/."""
+    listed = set(re.findall(r"^# FIGURE (\S+)$", (ROOT / "scripts" / "make_figures.sh").read_text(), re.M))
+    pages = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
+    shown = {m for p in pages for m in re.findall(r"figures/([A-Za-z0-9_.\-]+\.(?:png|gif))", p.read_text())}
+    assert shown and shown <= listed, sorted(shown - listed)
+    assert all((DOCS / "figures" / f).is_file() for f in listed), sorted(listed)
