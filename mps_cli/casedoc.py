@@ -47,8 +47,9 @@ TABLES = [  # (heading, table name in the file, keys, note)
     ("[output]", "output", c.SCHEMA["output"], ""),
     ("[postprocess]", "postprocess", c.POSTPROCESS_KEYS,
      "What `mps postprocess` measures. Every key is optional. `boundary_a` turns on the lateral-spreading "
-     "measures (displacement at A, plateau, slope) and needs `material`; `upstream_end`, `slope_window` and "
-     "`plateau_window` are only used with it. Times past `time.end_time` are a warning (they are skipped), "
+     "measures (displacement at A, plateau, slope) and needs `material`; `upstream_end`, `a_window`, "
+     "`profile_bin`, `slope_window` and `plateau_window` are only used with it. The windows are metres of ground "
+     "behind A, not particle counts, so a run measures the same ground at every particle spacing. Times past `time.end_time` are a warning (they are skipped), "
      "not an error, so a shortened run (`--end-time`) keeps its case file."),
     ("[reference]", "reference", c.REFERENCE_KEYS,
      "Published values that `mps postprocess` compares the run with. The table is closed like every other "

@@ -42,3 +42,5 @@ def test_documented_defaults_of_the_postprocess_windows_match_the_code():
     assert keys["slope_window"].default_doc == f"[{sf.SLOPE_WINDOW[0]}, {sf.SLOPE_WINDOW[1]}]"
     assert keys["plateau_window"].default_doc.startswith(f"[{sf.PLATEAU_START}, extent - {sf.PLATEAU_END_MARGIN}]")
     assert keys["rest_window"].default_doc == f"{c.DEFAULT_REST_WINDOW}"
+    assert keys["a_window"].default_doc == f"[{sf.A_WINDOW[0]}, {sf.A_WINDOW[1]}]"
+    assert keys["profile_bin"].default_doc == f"{sf.PROFILE_BIN}"

@@ -342,3 +342,69 @@ def test_rest_noise_script_ranges_and_medians(tmp_path):
     bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--from", "5"], capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "no snapshot between 5 and inf s" in bad.stderr and "Traceback" not in bad.stderr
+
+
+# --------------------------------------------------------------------------
+# Resolution-independent measures: fixed windows of ground, not particle counts
+# --------------------------------------------------------------------------
+def _top_row(l0, disp, x_a=XA, x_end=1.7):
+    """Synthetic top row of sand (y = 0.3 m) from A to the upstream end on the lattice of spacing l0, each particle
+    moved by disp(b) towards -x (b: its initial distance behind A, m); returns (p0, p, idx)."""
+    x0 = np.arange(x_a + 0.5 * l0, x_end, l0)
+    p0 = np.column_stack([x0, np.full_like(x0, 0.3)])
+    p = p0.copy()
+    p[:, 0] -= disp(x0 - x_a)
+    return p0, p, np.arange(len(x0))
+
+
+def test_displacement_at_a_measures_the_same_ground_at_every_spacing():
+    """A displacement falling linearly behind A, d(b) = 0.2 - 2 b (m): the median over the default 0-3 cm window is
+    d(1.5 cm) = 0.17 m at every spacing whose lattice is symmetric in the window; the former three-particle rule
+    took d(1.5 l0): 0.17 m at l0 = 0.01 but 0.185 m at 0.005 (the issue's spacing-dependent measure)."""
+    from mps_cli.postprocess import surface as sf
+
+    for l0 in (0.01, 0.005, 0.0025):
+        p0, p, idx = _top_row(l0, lambda b: 0.2 - 2.0 * b)
+        assert sf.displacement_at(p0, p, idx, XA, sf.A_WINDOW, -1.0) == pytest.approx(0.17, abs=1e-12)
+        three = np.median((p0[:3, 0] - p[:3, 0]))
+        assert three == pytest.approx(0.2 - 2.0 * 1.5 * l0, abs=1e-12)
+    # a spacing coarser than the window: the particle nearest A
+    p0, p, idx = _top_row(0.05, lambda b: 0.2 - 2.0 * b)
+    assert sf.displacement_at(p0, p, idx, XA, sf.A_WINDOW, -1.0) == pytest.approx(0.2 - 2.0 * 0.025, abs=1e-12)
+
+
+def test_slope_of_a_rough_surface_is_the_same_at_two_spacings():
+    """A 20 deg surface over 0.3 m behind A with particle-scale roughness (every other column 0.4 l0 lower): with
+    the profile's bins fixed in metres the fitted slope is 20 deg within 0.5 deg at l0 = 0.01 and 0.005 m, and the
+    plateau (a rigid 0.05 m shift behind 0.4 m) is exact."""
+    from mps_cli.postprocess import surface as sf
+
+    slopes = []
+    for l0 in (0.01, 0.005):
+        xs, ys = [], []
+        for k, x in enumerate(np.arange(0.3 + 0.5 * l0, 1.2, l0)):
+            top = 0.1 + min(x - 0.3, 0.3) * math.tan(math.radians(20.0)) - (0.4 * l0 if k % 2 else 0.0)
+            for y in np.arange(0.5 * l0, top, l0):
+                xs.append(x)
+                ys.append(y)
+        xs, ys = np.array(xs), np.array(ys)
+        c, h = sf.surface_profile(xs, ys, l0, 0.0, 1.7, keep_empty=True, width=sf.PROFILE_BIN)
+        assert np.nanmin(np.diff(c)) == pytest.approx(max(sf.PROFILE_BIN, 2 * l0))
+        slopes.append(sf.slope_angle(c, h, 0.3, (0.03, 0.27), flow_direction=-1.0))
+    assert slopes[0] == pytest.approx(20.0, abs=0.5) and slopes[1] == pytest.approx(20.0, abs=0.5), slopes
+    assert abs(slopes[0] - slopes[1]) < 0.5
+    p0, p, idx = _top_row(0.005, lambda b: np.where(b > 0.4, 0.05, 0.1))
+    assert sf.plateau_displacement(p0, p, idx, XA, (0.4, 1.2), -1.0) == pytest.approx(0.05, abs=1e-12)
+
+
+def test_summary_states_the_windows_and_definitions(tmp_path):
+    """summary.json carries the windows in metres (the case's a_window and profile_bin honoured) and the definition
+    of every lateral measure."""
+    raw = lateral_raw()
+    raw["postprocess"].update(a_window=[0.0, 0.05], profile_bin=0.04)
+    translated_run(tmp_path / "run", 0.02, raw=raw)
+    postprocess_run(tmp_path / "run", echo=None, plots=False)
+    cfg = json.loads((tmp_path / "run" / "post" / "summary.json").read_text())["lateral"]["config"]
+    assert cfg["a_window_m_behind_a"] == [0.0, 0.05] and cfg["profile_bin_m"] == 0.04
+    assert cfg["slope_window_m_behind_a"] == [0.0, 0.3]
+    assert set(cfg["definitions"]) == {"displacement", "disp_a", "plateau", "profile", "slope"}

@@ -3,8 +3,10 @@
 Applies to a case whose ``[postprocess]`` table names the ``material`` (the
 sand) and ``boundary_a`` (m, x of the removed partition). Optional keys:
 ``flow_direction`` (+1 / -1, default -1), ``upstream_end`` (m, default the tank
-wall behind the sand), ``slope_window`` and ``plateau_window`` ([d0, d1], m
-behind A; defaults in :mod:`.surface`). Definitions: :mod:`.surface`.
+wall behind the sand), ``a_window``, ``slope_window`` and ``plateau_window``
+([d0, d1], m behind A) and ``profile_bin`` (m); defaults in :mod:`.surface`.
+Every measure is over a fixed stretch of ground in metres, so the same ground is
+measured at every particle spacing. Definitions: :mod:`.surface`.
 
 Reference values come from the case's ``[reference]`` table:
 ``paper_mps.<base>`` (a list aligned with ``paper_mps.times``) or
@@ -46,11 +48,28 @@ class LateralConfig:
     flow_direction: float  # +1 or -1
     slope_window: tuple[float, float]  # m behind A
     plateau_window: tuple[float, float]  # m behind A
+    a_window: tuple[float, float] = sf.A_WINDOW  # m behind A
+    profile_bin: float = sf.PROFILE_BIN  # m, requested width of the profile bins (at least 2 l0 is used)
 
     def as_dict(self) -> dict:
         return {"material": self.material, "boundary_a_m": self.x_a, "upstream_end_m": self.upstream_end,
-                "flow_direction": self.flow_direction, "slope_window_m_behind_a": list(self.slope_window),
-                "plateau_window_m_behind_a": list(self.plateau_window)}
+                "flow_direction": self.flow_direction, "a_window_m_behind_a": list(self.a_window),
+                "slope_window_m_behind_a": list(self.slope_window),
+                "plateau_window_m_behind_a": list(self.plateau_window), "profile_bin_m": self.profile_bin,
+                "definitions": DEFINITIONS}
+
+
+# The definitions as summary.json states them (mps_cli/postprocess/surface.py has the details)
+DEFINITIONS = {
+    "displacement": "horizontal displacement (m, positive in the flow direction) of the sand particles of the initial "
+                    "top row, against their initial distance from the upstream end",
+    "disp_a": "median displacement of the top-row particles initially within a_window behind A (the one nearest A "
+              "when none is)",
+    "plateau": "mean displacement of the top-row particles initially within plateau_window behind A",
+    "profile": "highest attached sand particle per bin of max(profile_bin, 2 l0) m, then a three-bin running mean",
+    "slope": "angle (deg, positive falling in the flow direction) of the least-squares line through the profile bins "
+             "whose centres lie within slope_window behind A",
+}
 
 
 def lateral_config(run: Run) -> LateralConfig | None:
@@ -63,12 +82,13 @@ def lateral_config(run: Run) -> LateralConfig | None:
     up = float(pp.get("upstream_end", tank.max[0] if fd < 0 else tank.min[0]))
     xa = float(pp["boundary_a"])
     extent = abs(up - xa)
+    aw = tuple(float(v) for v in pp.get("a_window", sf.A_WINDOW))
     sw = tuple(float(v) for v in pp.get("slope_window", sf.SLOPE_WINDOW))
     pw = tuple(float(v) for v in pp.get("plateau_window", (sf.PLATEAU_START, extent - sf.PLATEAU_END_MARGIN)))
     if len(sw) != 2 or len(pw) != 2 or sw[1] <= sw[0] or pw[1] <= pw[0]:
         raise PostprocessError(f"{run.path / 'case.toml'}: postprocess.slope_window / plateau_window must be [d0, d1] with d1 > d0")
     run.material_mask(pp["material"])  # checks the material exists
-    return LateralConfig(str(pp["material"]), xa, up, fd, sw, pw)
+    return LateralConfig(str(pp["material"]), xa, up, fd, sw, pw, aw, float(pp.get("profile_bin", sf.PROFILE_BIN)))
 
 
 def reference_value(reference: dict, quantity: str, t: float) -> tuple[float | None, float | None]:
@@ -106,7 +126,7 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
 
     def profile(i):
         p, s = run.position[i], sand & ~run.frozen[i]
-        return sf.surface_profile(p[s, 0], p[s, -1], l0, lo, hi, keep_empty=True)
+        return sf.surface_profile(p[s, 0], p[s, -1], l0, lo, hi, keep_empty=True, width=cfg.profile_bin)
 
     px, h0 = profile(0)
     out = {"distance": np.abs(p0[idx, 0] - cfg.upstream_end), "x0": p0[idx, 0], "displacement": [],
@@ -118,7 +138,7 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
         _, h = profile(i)
         out["profile"].append(h)
         m = {"time": t,
-             "disp_a": sf.displacement_at(p0, p, idx, cfg.x_a, cfg.flow_direction),
+             "disp_a": sf.displacement_at(p0, p, idx, cfg.x_a, cfg.a_window, cfg.flow_direction),
              "plateau": sf.plateau_displacement(p0, p, idx, cfg.x_a, cfg.plateau_window, cfg.flow_direction),
              "slope": sf.slope_angle(px, h, cfg.x_a, cfg.slope_window, cfg.flow_direction)}
         for q in QUANTITIES:

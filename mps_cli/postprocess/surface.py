@@ -7,18 +7,24 @@ boundary A; the distance from the upstream end is ``|x0 - upstream_end|``.
 * Surface displacement: the sand particles of the initial top row are tracked;
   their horizontal displacement (m, positive in the flow direction) is given
   against their initial distance from the upstream end.
-* Displacement at boundary A: the median displacement of the three tracked
-  particles initially nearest A (the corner particle alone is dragged about by
-  the water flowing over it, so one particle is not a robust measure).
+* Displacement at boundary A: the median displacement of the tracked particles
+  initially within the A window behind A (default 0 to 0.03 m: the three top-row
+  particles nearest A at the paper's l0 = 0.01 m, six at 0.005 m; a fixed
+  stretch of ground, so the same ground is measured at every spacing; the
+  corner particle alone is dragged about by the water flowing over it, so one
+  particle is not a robust measure). A spacing coarser than the window (no
+  particle in it) takes the tracked particle nearest A.
 * Plateau displacement: the mean displacement of the tracked particles whose
   initial distance behind A lies in the plateau window (default 0.4 m behind A
   to 0.2 m short of the upstream end: the flat part behind the slope, clear of
   the end wall).
-* Surface profile: bins 2 l0 wide on a fixed grid over the tank; in each the
-  highest sand particle that has at least two other sand particles within
-  1.5 l0 (lone particles thrown up into the water are ignored); then a
-  three-bin running mean (over the non-empty bins). Elevation is the particle
-  centre (m).
+* Surface profile: bins of a fixed width (default 0.02 m, never less than
+  2 l0) on a fixed grid over the tank; in each the highest sand particle that
+  has at least two other sand particles within 1.5 l0 (lone particles thrown
+  up into the water are ignored); then a three-bin running mean (over the
+  non-empty bins). Elevation is the particle centre (m). The bins are metres,
+  not particles, so the profile and the slope fitted to it are smoothed over
+  the same length at every spacing.
 * Slope behind A: the angle (degrees, positive when the surface falls in the
   flow direction) of the least-squares line through the profile bins whose
   centres lie in the slope window (default 0 to 0.3 m behind A, the
@@ -32,6 +38,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+A_WINDOW = (0.0, 0.03)  # m behind A: the displacement at A
+PROFILE_BIN = 0.02  # m, width of the profile bins (at least 2 l0)
 SLOPE_WINDOW = (0.0, 0.3)  # m behind A
 PLATEAU_START = 0.4  # m behind A
 PLATEAU_END_MARGIN = 0.2  # m short of the upstream end
@@ -55,11 +63,15 @@ def behind(x, x_a: float, flow_direction: float = -1.0):
     return -flow_direction * (np.asarray(x) - x_a)
 
 
-def displacement_at(position0, position, idx, x_a: float, flow_direction: float = -1.0, n: int = 3) -> float:
-    """Median displacement (m) of the `n` tracked particles closest to x = x_a at t = 0."""
+def displacement_at(position0, position, idx, x_a: float, window=A_WINDOW, flow_direction: float = -1.0) -> float:
+    """Median displacement (m) of the tracked particles initially `window` = (d0, d1) m behind A; the tracked
+    particle nearest A when none lies in the window (a spacing coarser than the window)."""
     d = surface_displacement(position0, position, idx, flow_direction)
-    near = np.argsort(np.abs(position0[idx, 0] - x_a))[:n]
-    return float(np.median(d[near]))
+    b = behind(position0[idx, 0], x_a, flow_direction)
+    sel = (b >= window[0]) & (b <= window[1])
+    if not sel.any():
+        return float(d[np.argmin(np.abs(b))])
+    return float(np.median(d[sel]))
 
 
 def plateau_displacement(position0, position, idx, x_a: float, window, flow_direction: float = -1.0) -> float:
@@ -88,13 +100,20 @@ def bin_maxima(x: np.ndarray, y: np.ndarray, width: float, lo: float, hi: float)
     return lo + (np.arange(nb) + 0.5) * width, h
 
 
-def surface_profile(x: np.ndarray, y: np.ndarray, l0: float, lo: float, hi: float, keep_empty: bool = False):
+def profile_bin_width(l0: float, width: float | None = PROFILE_BIN) -> float:
+    """Width (m) of the profile bins: `width`, but at least 2 l0 (None: 2 l0)."""
+    return 2.0 * l0 if width is None else max(float(width), 2.0 * l0)
+
+
+def surface_profile(x: np.ndarray, y: np.ndarray, l0: float, lo: float, hi: float, keep_empty: bool = False,
+                    width: float | None = None):
     """(bin centres, surface elevation) (m) of the particles (x, y) over [lo, hi]; see the module docstring.
 
-    With keep_empty the grid is fixed (every bin of [lo, hi], NaN where empty), else empty bins are dropped.
+    Bins `width` m wide, at least 2 l0 (None: 2 l0, the particle-scale profile). With keep_empty the grid is
+    fixed (every bin of [lo, hi], NaN where empty), else empty bins are dropped.
     """
     keep = attached(np.column_stack([x, y]), l0)
-    centres, h = bin_maxima(x[keep], y[keep], 2.0 * l0, lo, hi)
+    centres, h = bin_maxima(x[keep], y[keep], profile_bin_width(l0, width), lo, hi)
     good = ~np.isnan(h)
     hg = h[good]
     if len(hg) >= 3:
