@@ -408,3 +408,41 @@ def test_summary_states_the_windows_and_definitions(tmp_path):
     assert cfg["a_window_m_behind_a"] == [0.0, 0.05] and cfg["profile_bin_m"] == 0.04
     assert cfg["slope_window_m_behind_a"] == [0.0, 0.3]
     assert set(cfg["definitions"]) == {"displacement", "disp_a", "plateau", "profile", "slope"}
+
+
+def _convergence_script():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("convergence", ROOT_DIR / "scripts" / "convergence.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+ROOT_DIR = Path(__file__).resolve().parent.parent
+
+
+def test_convergence_order_and_richardson_estimate():
+    """f(h) = 0.2 - 3 h^1.5 sampled at three spacings: the observed order is 1.5 and the estimate 0.2."""
+    conv = _convergence_script()
+    h = [0.01, 0.00625, 0.005]
+    p, f_inf = conv.observed_order(h, [0.2 - 3.0 * x ** 1.5 for x in h])
+    assert p == pytest.approx(1.5, abs=1e-6) and f_inf == pytest.approx(0.2, abs=1e-9)
+    assert all(math.isnan(v) for v in conv.observed_order(h, [0.1, 0.2, 0.1]))  # not monotone: no estimate
+
+
+def test_convergence_script_on_the_tiny_spreading_case(tmp_path):
+    """scripts/convergence.py runs the tiny case at two spacings and writes its table, figure and checks."""
+    out = tmp_path / "conv"
+    res = subprocess.run([sys.executable, str(ROOT_DIR / "scripts" / "convergence.py"),
+                          str(ROOT_DIR / "tests" / "data" / "spreading_tiny.toml"), "--spacings", "0.02", "0.01",
+                          "--times", "0.2", "-o", str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    for f in ("convergence.csv", "convergence.md", "convergence.json", "convergence.png"):
+        assert (out / f).is_file(), f
+    summary = json.loads((out / "convergence.json").read_text())
+    assert [r["l0_m"] for r in summary["rows"]] == [0.02, 0.01]
+    assert summary["finest_pair"][0]["time"] == 0.2 and "curve_max_diff_m" in summary["finest_pair"][0]
+    again = subprocess.run([sys.executable, str(ROOT_DIR / "scripts" / "convergence.py"), str(tmp_path / "nope.toml"),
+                            "--spacings", "0.01"], capture_output=True, text=True)
+    assert again.returncode == 2 and "Traceback" not in again.stderr
