@@ -197,21 +197,19 @@ VALUES = st.one_of(
 BASES = {name: tomllib.loads((CASES / f"{name}.toml").read_text()) for name in ("dambreak", "hydrostatic")}
 
 
-def _paths(node, prefix=()):
-    """Every (container, key) path in a raw TOML document."""
-    out = []
-    items = node.items() if isinstance(node, dict) else enumerate(node)
-    for k, v in items:
-        out.append(prefix + (k,))
-        if isinstance(v, (dict, list)):
-            out += _paths(v, prefix + (k,))
-    return out
+def _fuzz_module():
+    """scripts/fuzz_cli.py, whose raw-TOML path helpers this property test shares."""
+    import importlib.util
+
+    if "fuzz_cli" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("fuzz_cli", ROOT / "scripts" / "fuzz_cli.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["fuzz_cli"] = mod  # its dataclasses look their module up
+        spec.loader.exec_module(mod)
+    return sys.modules["fuzz_cli"]
 
 
-def _get(node, path):
-    for k in path:
-        node = node[k]
-    return node
+_paths, _get = _fuzz_module().paths, _fuzz_module().get  # every (key or index) path of a raw TOML document
 
 
 @st.composite
