@@ -81,3 +81,18 @@ def test_info_lists_a_liquefied_material():
                                     "--set", "materials.sand.rheology.consolidation_coefficient=1e-3"])
     assert res.exit_code == 0, res.output
     assert "liquefied: c_v = 0.001 m^2/s" in res.output
+
+
+def test_version_is_one_number_everywhere():
+    """`mps --version`, the package, pyproject.toml and CITATION.cff name the same version."""
+    import re
+    import tomllib
+
+    from mps_cli import __version__
+
+    from .helpers import ROOT
+
+    res = CliRunner().invoke(main, ["--version"])
+    assert res.exit_code == 0 and res.output.strip() == f"mps, version {__version__}"
+    assert tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"] == __version__
+    assert re.search(r"^version: (\S+)$", (ROOT / "CITATION.cff").read_text(), re.M).group(1) == __version__
