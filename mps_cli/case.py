@@ -8,6 +8,7 @@ a run can be repeated exactly. Units are SI throughout (m, s, kg, Pa).
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import difflib
 import math
@@ -103,6 +104,88 @@ class Tank:
 
 
 @dataclass(frozen=True)
+class Body:
+    """``[[body]]``: a rigid body in the flow, its outline filled inward with `wall_rows` rows of wall particles.
+
+    Outline: a box [min, max] (m) or, in 2D, a circle (``shape = "cylinder"``, `centre` m, `radius` m). The first
+    `pressure_rows` rows inside the outline take part in the pressure equation, the rest are dummy rows, as for the
+    tank (mps_cli/bodies.py). Motion: ``fixed``, or ``prescribed``: the velocity (m/s) interpolated linearly in the
+    table (`motion_time` s, `motion_velocity` m/s), the position its exact integral from t = 0
+    (:meth:`displacement`), so both are pure functions of time.
+    """
+
+    name: str
+    shape: str  # "box" | "cylinder"
+    wall_rows: int
+    pressure_rows: int
+    motion: str = "fixed"  # "fixed" | "prescribed"
+    min: tuple[float, ...] | None = None  # box, m
+    max: tuple[float, ...] | None = None  # box, m
+    centre: tuple[float, ...] | None = None  # cylinder, m
+    radius: float | None = None  # cylinder, m
+    motion_time: tuple[float, ...] = ()  # s, strictly increasing (prescribed)
+    motion_velocity: tuple[tuple[float, ...], ...] = ()  # m/s, one vector per motion_time (prescribed)
+
+    @property
+    def initial_centre(self) -> tuple[float, ...]:
+        """Centre (m) at t = 0: the box's middle or the circle's centre."""
+        if self.shape == "box":
+            return tuple(0.5 * (a + b) for a, b in zip(self.min, self.max))
+        return tuple(self.centre)
+
+    def bounds(self, shift=None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(lo, hi) of the outline's bounding box (m), displaced by `shift` (m)."""
+        s = shift or (0.0,) * len(self.initial_centre)
+        if self.shape == "box":
+            return tuple(a + d for a, d in zip(self.min, s)), tuple(b + d for b, d in zip(self.max, s))
+        c, r = self.initial_centre, self.radius
+        return tuple(x + d - r for x, d in zip(c, s)), tuple(x + d + r for x, d in zip(c, s))
+
+    def velocity(self, t: float) -> tuple[float, ...]:
+        """Velocity (m/s) at time t (s): linear in the motion table, its end values outside it; zero when fixed."""
+        dim = len(self.initial_centre)
+        if self.motion != "prescribed":
+            return (0.0,) * dim
+        ts, vs = self.motion_time, self.motion_velocity
+        k = _segment(ts, t)
+        if k < 0:
+            return tuple(vs[0]) if t < ts[0] else tuple(vs[-1])
+        f = (t - ts[k]) / (ts[k + 1] - ts[k])
+        return tuple(a + f * (b - a) for a, b in zip(vs[k], vs[k + 1]))
+
+    def displacement(self, t: float) -> tuple[float, ...]:
+        """Displacement (m) from t = 0 to t (s): the exact integral of the piecewise-linear velocity (trapezoids over
+        whole segments, the quadratic within the last one); zero when fixed."""
+        dim = len(self.initial_centre)
+        if self.motion != "prescribed":
+            return (0.0,) * dim
+        return tuple(a - b for a, b in zip(self._integral(t), self._integral(0.0)))
+
+    def _integral(self, t: float) -> list[float]:
+        """int_{motion_time[0]}^t v dt' (m), v held at its end values outside the table."""
+        ts, vs = self.motion_time, self.motion_velocity
+        dim = len(vs[0])
+        if t <= ts[0]:
+            return [vs[0][d] * (t - ts[0]) for d in range(dim)]
+        out = [0.0] * dim
+        for k in range(len(ts) - 1):
+            h = ts[k + 1] - ts[k]
+            tau = min(t - ts[k], h)
+            for d in range(dim):
+                out[d] += vs[k][d] * tau + 0.5 * (vs[k + 1][d] - vs[k][d]) / h * tau * tau
+            if t <= ts[k + 1]:
+                return out
+        return [out[d] + vs[-1][d] * (t - ts[-1]) for d in range(dim)]
+
+
+def _segment(ts, t: float) -> int:
+    """k with ts[k] <= t <= ts[k+1], or -1 outside the table."""
+    if t < ts[0] or t > ts[-1]:
+        return -1
+    return min(max(bisect.bisect_right(ts, t) - 1, 0), len(ts) - 2)
+
+
+@dataclass(frozen=True)
 class TimeConfig:
     end_time: float  # s
     step: float  # s: the fixed time step, or the largest one when adaptive
@@ -159,6 +242,7 @@ class Case:
     time: TimeConfig
     solver: SolverConfig
     output: OutputConfig
+    bodies: tuple[Body, ...] = ()  # [[body]] tables, in file order (mps_cli/bodies.py)
     reference: dict = field(default_factory=dict, compare=False)  # checked published values (REFERENCE_KEYS)
     postprocess: dict = field(default_factory=dict, compare=False)  # checked keys given (POSTPROCESS_KEYS)
     source: str = field(default="", compare=False)  # file the case came from
@@ -185,7 +269,7 @@ _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 @dataclass(frozen=True)
 class Key:
     # "float" | "int" | "bool" | "str" | "vector" (dimension numbers) | "floats" (a list of numbers) | "sign" (+1 or -1)
-    # | "choice" | "table" (a sub-table, parsed by its owner)
+    # | "vectors" (a list of vectors) | "choice" | "table" (a sub-table, parsed by its owner)
     kind: str
     default: Any = REQUIRED
     check: Callable[[Any], str | None] | None = None  # returns a message if bad
@@ -366,6 +450,37 @@ PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - 
 BLOCK_KEYS = {"material": Key("str", doc="a [materials.<name>] name"),
               "min": Key("vector", unit="m", doc="lower corner of the block"),
               "max": Key("vector", unit="m", doc="upper corner of the block, inside the tank; blocks must not overlap")}
+# [[body]]: rigid bodies in the flow (mps_cli/bodies.py). The keys of one shape are refused for the other, the motion
+# table for a fixed body (BODY_SHAPE_KEYS, BODY_MOTION_KEYS).
+BODY_SHAPES = ("box", "cylinder")
+BODY_MOTIONS = ("fixed", "prescribed")
+MIN_CYLINDER_RADIUS = 2.0  # l0: a smaller circle is a few particles, not a round body
+BODY_KEYS = {
+    "name": Key("str", REQUIRED, rule("unique; a file name: letters, digits, '_', '-', '.'", lambda v: None if
+                _NAME.fullmatch(v) else "must be a file name (letters, digits, '_', '-', '.'; it names "
+                "forces_<name>.csv)"), doc="name of the body: the force file forces_<name>.csv and /bodies/<name> "
+                "in particles.h5"),
+    "shape": Key("choice", REQUIRED, choices=BODY_SHAPES, doc="box (min, max) or cylinder (centre, radius; a circle "
+                 "in 2D)"),
+    "min": Key("vector", None, unit="m", default_doc="required (box)", doc="box: lower corner of the outline at t = 0"),
+    "max": Key("vector", None, unit="m", default_doc="required (box)",
+               doc="box: upper corner of the outline; larger than min by at least particles.spacing"),
+    "centre": Key("vector", None, unit="m", default_doc="required (cylinder)", doc="cylinder: centre at t = 0"),
+    "radius": Key("float", None, positive, unit="m", default_doc="required (cylinder)",
+                  doc="cylinder: radius; at least 2 particles.spacing"),
+    "wall_rows": Key("int", None, at_least_one, default_doc="pressure_rows + floor(re_number_density)",
+                     doc="rows of wall particles inside the outline (pressure rows plus dummy rows); at least "
+                         "pressure_rows + floor(re_number_density)"),
+    "pressure_rows": Key("int", 1, at_least_one, doc="rows next to the fluid in the pressure equation; <= wall_rows"),
+    "motion": Key("choice", "fixed", choices=BODY_MOTIONS, doc="fixed, or prescribed: the velocity of the table, "
+                  "linearly interpolated; the position its exact integral"),
+    "motion_time": Key("floats", None, unit="s", default_doc="required (prescribed)",
+                       doc="times of the velocity table, increasing; must cover [0, time.end_time]"),
+    "motion_velocity": Key("vectors", None, unit="m/s", default_doc="required (prescribed)",
+                           doc="velocity [vx, vy] at each motion_time"),
+}
+BODY_SHAPE_KEYS = {"box": ("min", "max"), "cylinder": ("centre", "radius")}
+BODY_MOTION_KEYS = ("motion_time", "motion_velocity")
 
 
 _non_negative_times = rule("each >= 0", lambda v: None if all(t >= 0 for t in v) else "times must be >= 0 s")
@@ -437,7 +552,7 @@ PAPER_MPS_KEYS = {
 _AT_TIME = re.compile(r"(?P<q>[a-z_]+?)_at_(?P<t>[0-9]+(?:\.[0-9]*)?)s")
 
 SCHEMA_TABLES = ("postprocess", "reference")
-TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid") + SCHEMA_TABLES
+TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid", "body") + SCHEMA_TABLES
 
 
 # --------------------------------------------------------------------------
@@ -492,6 +607,10 @@ def _coerce(ctx: _Ctx, path: str, key: Key, value, dim: int):
     elif k == "choice":
         if isinstance(value, (list, dict)) or value not in key.choices:
             ctx.fail(path, f"got {value!r}; allowed: {', '.join(key.choices)}")
+    elif k == "vectors":
+        if not isinstance(value, list) or not value:
+            ctx.fail(path, f"expected a list of vectors of {dim} numbers, got {value!r}")
+        value = tuple(_coerce(ctx, f"{path}[{i}]", Key("vector"), v, dim) for i, v in enumerate(value))
     elif k == "vector":
         if (
             not isinstance(value, list)
@@ -600,6 +719,8 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         ctx.fail("time.output_interval", f"must be >= time.step ({tm['step']} s)")
 
     warnings: list[str] = []
+    bodies = _bodies(ctx, raw.get("body"), dim, t["particles"]["spacing"], tank, blocks, sv["re_number_density"],
+                     tm["end_time"], warnings)
     postprocess = _postprocess(ctx, raw.get("postprocess"), names, tank, tm["end_time"], dim, warnings)
     reference = _reference(ctx, raw.get("reference"), dim)
 
@@ -615,6 +736,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         time=TimeConfig(**tm),
         solver=SolverConfig(**sv),
         output=OutputConfig(**t["output"]),
+        bodies=bodies,
         reference=reference,
         postprocess=postprocess,
         source=source,
@@ -814,9 +936,150 @@ def _check_geometry(ctx: _Ctx, blocks, tmin, tmax, l0: float) -> None:
                          "blocks must not overlap (they may touch)")
 
 
+def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float, end_time: float,
+            warnings: list) -> tuple[Body, ...]:
+    """The ``[[body]]`` tables (BODY_KEYS): the keys of the body's shape and motion only, a unique name, at least one
+    particle row (box) or 2 l0 (cylinder radius), enough wall rows, a motion table that covers [0, time.end_time];
+    the body inside the tank over the whole motion, overlapping no other body at t = 0, and no fluid block lying
+    wholly inside it (fluid particles inside a body's outline are not created: mps_cli/particles.py). An outline off
+    the cell faces of the tank's l0 lattice is a warning."""
+    if raw is None:
+        return ()
+    if not isinstance(raw, list) or not raw or not all(isinstance(b, dict) for b in raw):
+        ctx.fail("body", "expected one or more [[body]] tables (an array of tables)")
+    eps = 1e-6 * l0
+    out: list[Body] = []
+    for i, braw in enumerate(raw):
+        path = f"body[{i}]"
+        b = _table(ctx, path, braw, BODY_KEYS, dim)
+        shape = b["shape"]
+        for other, keys in BODY_SHAPE_KEYS.items():
+            for k in keys:
+                if other != shape and k in braw:
+                    ctx.fail(f"{path}.{k}", f"only used with shape = \"{other}\" (shape is {shape!r})")
+                if other == shape and b[k] is None:
+                    ctx.fail(f"{path}.{k}", f"missing required key (shape = \"{shape}\" needs {' and '.join(keys)})")
+        for j, o in enumerate(out):
+            if o.name == b["name"]:
+                ctx.fail(f"{path}.name", f"{b['name']!r} is already the name of body[{j}]; body names must be unique")
+        if shape == "box":
+            thin = [d for d in range(dim) if b["max"][d] - b["min"][d] < l0 - eps]
+            if thin:
+                ctx.fail(f"{path}.max", f"{_fmt_vec(b['max'])} m: the box is {b['max'][thin[0]] - b['min'][thin[0]]:g} m "
+                         f"thick in {'xyz'[thin[0]]}; allowed: larger than min by at least particles.spacing = {l0:g} m")
+        elif b["radius"] < MIN_CYLINDER_RADIUS * l0 - eps:
+            ctx.fail(f"{path}.radius", f"{b['radius']:g} m is below {MIN_CYLINDER_RADIUS:g} particles.spacing = "
+                     f"{MIN_CYLINDER_RADIUS * l0:g} m; allowed: >= {MIN_CYLINDER_RADIUS * l0:g} m")
+        need = required_wall_rows(b["pressure_rows"], re_n)
+        rows = need if b["wall_rows"] is None else b["wall_rows"]
+        if b["pressure_rows"] > rows:
+            ctx.fail(f"{path}.pressure_rows", f"must be <= {path}.wall_rows ({rows})")
+        if rows < need:
+            ctx.fail(f"{path}.wall_rows", f"{rows} rows are too few: with {b['pressure_rows']} pressure row(s) and "
+                     f"re_number_density = {re_n} l0, at least {need} rows are needed")
+        motion = _body_motion(ctx, path, b, braw, end_time)
+        body = Body(b["name"], shape, rows, b["pressure_rows"], b["motion"], b["min"], b["max"], b["centre"],
+                    b["radius"], *motion)
+        _body_in_tank(ctx, path, body, tank, end_time, eps)
+        for j, o in enumerate(out):
+            if _outlines_overlap(body, o, eps):
+                ctx.fail(path, f"overlaps body[{j}] ({o.name!r}) at t = 0; bodies must not overlap (they may touch)")
+        if not _on_lattice(body, tank.min, l0):
+            warnings.append(f"{ctx.source}: {path}: the outline is not on the cell faces of the l0 lattice from "
+                            "tank.min (a cylinder: its centre not on a lattice node); its particles and the fluid's "
+                            "may start closer than l0")
+        out.append(body)
+    for k, blk in enumerate(blocks):
+        for j, body in enumerate(out):
+            if _box_inside(blk.min, blk.max, body, eps):
+                ctx.fail(f"fluid[{k}]", f"lies wholly inside body[{j}] ({body.name!r}), so it would hold no particles "
+                         "(fluid inside a body's outline is not created)")
+    return tuple(out)
+
+
+def _body_motion(ctx: _Ctx, path: str, b: dict, braw: dict, end_time: float) -> tuple[tuple, tuple]:
+    """(motion_time, motion_velocity) of a body: refused for a fixed one; for a prescribed one given, of equal
+    length, at least two strictly increasing times that cover [0, end_time]."""
+    if b["motion"] == "fixed":
+        for k in BODY_MOTION_KEYS:
+            if k in braw:
+                ctx.fail(f"{path}.{k}", "only used with motion = \"prescribed\" (motion is 'fixed')")
+        return (), ()
+    for k in BODY_MOTION_KEYS:
+        if b[k] is None:
+            ctx.fail(f"{path}.{k}", "missing required key (motion = \"prescribed\" needs motion_time and "
+                     "motion_velocity)")
+    ts, vs = tuple(b["motion_time"]), tuple(tuple(v) for v in b["motion_velocity"])
+    if len(vs) != len(ts):
+        ctx.fail(f"{path}.motion_velocity", f"{len(vs)} velocities for {len(ts)} motion_time values; allowed: one "
+                 "[vx, vy] per time")
+    if len(ts) < 2:
+        ctx.fail(f"{path}.motion_time", "needs at least two times (the table covers [0, time.end_time])")
+    bad = [k for k in range(len(ts) - 1) if not ts[k + 1] > ts[k]]
+    if bad:
+        ctx.fail(f"{path}.motion_time", f"{ts[bad[0] + 1]:g} s follows {ts[bad[0]]:g} s; allowed: strictly "
+                 "increasing times")
+    if ts[0] > 0.0 or ts[-1] < end_time * (1 - 1e-12):
+        ctx.fail(f"{path}.motion_time", f"[{ts[0]:g} .. {ts[-1]:g}] s does not cover [0, time.end_time = "
+                 f"{end_time:g}] s; allowed: a first time <= 0 and a last time >= time.end_time")
+    return ts, vs
+
+
+def _body_in_tank(ctx: _Ctx, path: str, body: Body, tank: Tank, end_time: float, eps: float) -> None:
+    """The outline lies inside [tank.min, tank.max] at t = 0 and at every extreme of its motion up to end_time
+    (at the table's times and where a velocity component changes sign: the position is piecewise quadratic)."""
+    times = [0.0, end_time]
+    if body.motion == "prescribed":
+        ts, vs = body.motion_time, body.motion_velocity
+        times += [t for t in ts if 0.0 < t < end_time]
+        for k in range(len(ts) - 1):
+            for a, c in zip(vs[k], vs[k + 1]):
+                if a * c < 0.0:
+                    t = ts[k] + a / (a - c) * (ts[k + 1] - ts[k])
+                    if 0.0 < t < end_time:
+                        times.append(t)
+    for t in sorted(times):
+        lo, hi = body.bounds(body.displacement(t))
+        for d in range(len(lo)):
+            if lo[d] < tank.min[d] - eps or hi[d] > tank.max[d] + eps:
+                what = ("min" if body.shape == "box" else "centre") if t == 0.0 else "motion_velocity"
+                side = f"{lo[d]:g} < tank.min" if lo[d] < tank.min[d] - eps else f"{hi[d]:g} > tank.max"
+                ctx.fail(f"{path}.{what}", f"the body {'lies' if t == 0.0 else 'moves'} outside the tank at "
+                         f"t = {t:g} s ({'xyz'[d]} from {lo[d]:g} to {hi[d]:g} m, {side}); allowed: inside "
+                         f"tank.min = {_fmt_vec(tank.min)} .. tank.max = {_fmt_vec(tank.max)} up to time.end_time")
+
+
+def _outlines_overlap(a: Body, b: Body, eps: float) -> bool:
+    """Do the interiors of two outlines intersect (at t = 0)? Touching is not overlapping."""
+    if a.shape == "box" and b.shape == "box":
+        return all(min(x1, y1) - max(x0, y0) > eps for x0, x1, y0, y1 in zip(a.min, a.max, b.min, b.max))
+    if a.shape == "cylinder" and b.shape == "cylinder":
+        return math.dist(a.centre, b.centre) < a.radius + b.radius - eps
+    box, circ = (a, b) if a.shape == "box" else (b, a)
+    near = [min(max(c, lo), hi) for c, lo, hi in zip(circ.centre, box.min, box.max)]
+    return math.dist(near, circ.centre) < circ.radius - eps
+
+
+def _box_inside(lo, hi, body: Body, eps: float) -> bool:
+    """Does the box [lo, hi] lie wholly inside the body's outline (at t = 0)?"""
+    if body.shape == "box":
+        return all(a >= b0 - eps and c <= b1 + eps for a, c, b0, b1 in zip(lo, hi, body.min, body.max))
+    far = [max(abs(a - x), abs(c - x)) for a, c, x in zip(lo, hi, body.centre)]
+    return math.hypot(*far) <= body.radius + eps
+
+
+def _on_lattice(body: Body, origin, l0: float) -> bool:
+    """Does the outline lie on the cell faces of the l0 lattice from `origin` (a cylinder: its centre on a node)?"""
+    pts = (body.min, body.max) if body.shape == "box" else (body.centre,)
+    return all(abs((x - o) / l0 - round((x - o) / l0)) < 1e-6 for p in pts for x, o in zip(p, origin))
+
+
 def required_wall_rows(pressure_rows: int, re_number_density: float) -> int:
     """Rows needed so the outermost pressure row sees a full lattice within re."""
     return pressure_rows + int(math.floor(re_number_density + 1e-9))
+
+
+ARRAY_TABLES = {"fluid": "fluid block", "body": "body"}  # [[...]] tables an override addresses as name[i].key
 
 
 def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
@@ -833,16 +1096,18 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
         node = raw
         parts = path.split(".")
         for p in parts[:-1]:
-            if p.startswith("fluid[") and p.endswith("]"):
-                if not p[6:-1].isdigit():
-                    raise CaseError(f"{source}: {path}: expected fluid[<index>] with an integer index, e.g. fluid[0]")
-                idx = int(p[6:-1])
-                node = node.setdefault("fluid", [])
+            array = next((a for a in ARRAY_TABLES if p.startswith(f"{a}[") and p.endswith("]")), None)
+            if array is not None:  # fluid[i], body[i]: an entry of an array of tables
+                text_idx = p[len(array) + 1:-1]
+                if not text_idx.isdigit():
+                    raise CaseError(f"{source}: {path}: expected {array}[<index>] with an integer index, e.g. {array}[0]")
+                idx = int(text_idx)
+                node = node.setdefault(array, [])
                 if not isinstance(node, list) or idx >= len(node):
-                    raise CaseError(f"{source}: {path}: fluid block {idx} does not exist")
+                    raise CaseError(f"{source}: {path}: {ARRAY_TABLES[array]} {idx} does not exist")
                 node = node[idx]
                 if not isinstance(node, dict):
-                    raise CaseError(f"{source}: {path}: fluid[{idx}] is not a table")
+                    raise CaseError(f"{source}: {path}: {array}[{idx}] is not a table")
                 continue
             nxt = node.setdefault(p, {})
             if not isinstance(nxt, dict):
@@ -898,6 +1163,19 @@ def _material_dict(m: Material) -> dict:
     return d
 
 
+def _body_dict(b: Body) -> dict:
+    """A ``[[body]]`` table as written to case.toml: the keys of its shape and motion, every default written out."""
+    d: dict[str, Any] = {"name": b.name, "shape": b.shape}
+    for k in BODY_SHAPE_KEYS[b.shape]:
+        v = getattr(b, k)
+        d[k] = float(v) if k == "radius" else [float(x) for x in v]
+    d.update(wall_rows=b.wall_rows, pressure_rows=b.pressure_rows, motion=b.motion)
+    if b.motion == "prescribed":
+        d["motion_time"] = [float(t) for t in b.motion_time]
+        d["motion_velocity"] = [[float(x) for x in v] for v in b.motion_velocity]
+    return d
+
+
 def case_to_dict(case: Case) -> dict:
     """The fully resolved case as a TOML-ready dictionary (every default written out)."""
 
@@ -922,6 +1200,8 @@ def case_to_dict(case: Case) -> dict:
         "solver": dict(case.solver.__dict__),
         "output": dict(case.output.__dict__),
     }
+    if case.bodies:
+        d["body"] = [_body_dict(b) for b in case.bodies]
     if case.reference:
         d["reference"] = case.reference
     if case.postprocess:

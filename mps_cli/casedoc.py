@@ -15,7 +15,8 @@ from pathlib import Path
 from . import case as c
 
 KIND_TEXT = {"float": "number", "int": "integer", "bool": "true / false", "str": "string", "choice": "string",
-             "vector": "list of `dimension` numbers", "sign": "+1 or -1", "table": "table"}
+             "vector": "list of `dimension` numbers", "vectors": "list of vectors of `dimension` numbers",
+             "sign": "+1 or -1", "table": "table"}
 
 INTRO = """# Case-file reference
 
@@ -42,6 +43,15 @@ TABLES = [  # (heading, table name in the file, keys, note)
      "One or more blocks, each an axis-aligned box filled with particles of one material on the lattice of "
      "`particles.spacing`. Blocks lie inside the tank, hold at least one particle, and may touch but not overlap."),
     ("[tank]", "tank", c.SCHEMA["tank"], "`min` and `max` are required."),
+    ("[[body]]", "body[i]", c.BODY_KEYS,
+     "Zero or more rigid bodies in the flow (`mps_cli/bodies.py`): a box (`min`, `max`) or a cylinder (`centre`, "
+     "`radius` >= 2 `particles.spacing`; a circle in 2D) filled inwards with `wall_rows` rows of wall particles; the "
+     "keys of the other shape are refused. Fluid particles inside the outline are not created, so a body may sit "
+     "in a fluid block (a block wholly inside a body is refused). A body lies inside the tank over its whole "
+     "motion and does not overlap another body at t = 0 (they may touch). A `prescribed` motion needs "
+     "`motion_time` and `motion_velocity` (refused for a `fixed` body), one velocity per time, covering "
+     "[0, `time.end_time`]; the velocity is interpolated linearly and the position is its exact integral. The "
+     "force on each body goes to `forces_<name>.csv` in the run directory."),
     ("[time]", "time", c.SCHEMA["time"], ""),
     ("[solver]", "solver", c.SCHEMA["solver"], ""),
     ("[output]", "output", c.SCHEMA["output"], ""),

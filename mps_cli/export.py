@@ -53,5 +53,7 @@ def export_vtu(run_dir: Path, out: Path | None = None, overwrite: bool = False) 
                 fields[k] = fields[k].astype(np.int8)
         fields["material"] = static["material"]
         fields["kind"] = static["kind"].astype(np.int32)
+        if "body" in static:  # rigid bodies
+            fields["body"] = static["body"]
         series.write(i, t, snap["position"], fields)
     return series.pvd, len(snaps)

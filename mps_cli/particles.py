@@ -5,7 +5,10 @@ equation), then dummy (kind 2): the pressure-equation rows are simply the
 first ``n_rows`` particles. Fluid particles sit at the centres of the cells of
 an l0 lattice filling each fluid block; wall rows continue the same lattice
 outwards from the tank's inner boundary, so the first wall row is l0 from the
-first fluid row.
+first fluid row. A rigid body (``[[body]]``) is the same rows turned inwards:
+lattice points inside its outline, numbered by their depth (:func:`wall_rows`
+builds both); the fluid particles inside the outline are not created. Within
+the wall and the dummy particles the tank's come first, then each body's.
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ class Particles:
     # yield-stress materials with solver.shear_rate_filter > 0 only, else None: the low-pass filtered velocity
     # (N, dim) m/s that the shear rate is taken from (rheology.filter_velocity)
     filtered_velocity: np.ndarray | None = None
+    # rigid bodies (bodies.py): body index of each particle (N,) int32, -1 for the fluid and the tank; and the
+    # positions (m) at t = 0 of the body particles (body >= 0, in index order), which their motion displaces
+    body: np.ndarray | None = None
+    body_origin: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -73,11 +80,36 @@ def _lattice(lo, hi, l0):
 
 
 def block_positions(case: Case) -> list[np.ndarray]:
-    return [_lattice(b.min, b.max, case.spacing) for b in case.blocks]
+    """Fluid particle positions of each block; those inside a body's outline are not created (carved out)."""
+    out = []
+    for b in case.blocks:
+        pts = _lattice(b.min, b.max, case.spacing)
+        for body in case.bodies:
+            pts = pts[outline_depth(pts, body) <= 0.0]
+        out.append(pts)
+    return out
+
+
+def outline_depth(pts: np.ndarray, body) -> np.ndarray:
+    """Depth (m) of each point inside a body's outline at t = 0 (> 0 inside, <= 0 outside): the distance to the
+    nearest face of a box, radius minus distance to the centre of a cylinder."""
+    if body.shape == "box":
+        return np.minimum(pts - np.asarray(body.min), np.asarray(body.max) - pts).min(axis=1)
+    return body.radius - np.sqrt(((pts - np.asarray(body.centre)) ** 2).sum(axis=1))
+
+
+def wall_rows(pts: np.ndarray, depth: np.ndarray, l0: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """The points of an l0 lattice that lie in the first `rows` rows of a wall, and their row number (1 = next to
+    the fluid): `depth` (m) is each point's distance into the wall from its fluid side (> 0 in the wall).
+
+    Shared by the tank (rows outside its inner boundary) and the bodies (rows inside their outline)."""
+    row = np.ceil(depth / l0 - 1e-9).astype(int)
+    keep = (depth > 0) & (row <= rows)
+    return pts[keep], row[keep]
 
 
 def wall_positions(case: Case) -> tuple[np.ndarray, np.ndarray]:
-    """Wall particle positions and their row number (1 = next to the fluid)."""
+    """Tank wall particle positions and their row number (1 = next to the fluid)."""
     tk, l0, dim = case.tank, case.spacing, case.dimension
     rows = tk.wall_rows
     lo = [a - rows * l0 for a in tk.min]
@@ -85,40 +117,59 @@ def wall_positions(case: Case) -> tuple[np.ndarray, np.ndarray]:
     if tk.open_top:
         hi[dim - 1] = tk.max[dim - 1]
     pts = _lattice(lo, hi, l0)
-    mn = np.asarray(tk.min)
-    mx = np.asarray(tk.max)
-    outside = np.maximum(np.maximum(mn - pts, pts - mx), 0.0).max(axis=1)
-    keep = outside > 0
-    row = np.ceil(outside[keep] / l0 - 1e-9).astype(int)
-    return pts[keep], row
+    outside = np.maximum(np.maximum(np.asarray(tk.min) - pts, pts - np.asarray(tk.max)), 0.0).max(axis=1)
+    return wall_rows(pts, outside, l0, rows)
+
+
+def body_positions(case: Case, body) -> tuple[np.ndarray, np.ndarray]:
+    """A body's wall particle positions at t = 0 and their row number (1 = next to the fluid), inside its outline.
+
+    A box's particles sit on the l0 lattice from its `min` (cell faces on its outline when the box is a whole
+    number of spacings), a cylinder's on the lattice whose nodes include its centre (symmetric about it); with the
+    outline on the tank's lattice (case.py warns otherwise) they continue the fluid's lattice."""
+    l0 = case.spacing
+    if body.shape == "box":
+        pts = _lattice(body.min, body.max, l0)
+    else:
+        k = int(math.ceil(body.radius / l0))
+        pts = _lattice([c - k * l0 for c in body.centre], [c + k * l0 for c in body.centre], l0)
+    return wall_rows(pts, outline_depth(pts, body), l0, body.wall_rows)
 
 
 def build_particles(case: Case) -> Particles:
-    """The initial particles of a case: fluid blocks at rest, then wall and dummy rows."""
+    """The initial particles of a case: fluid blocks at rest (less what lies inside a body), then the wall rows of
+    the tank and of each body (in the pressure equation), then the dummy rows of the tank and of each body."""
     dim = case.dimension
     fluid_pos, fluid_mat = [], []
     for b, pts in zip(case.blocks, block_positions(case)):
         fluid_pos.append(pts)
         fluid_mat.append(np.full(len(pts), case.material_index(b.material), dtype=np.int32))
-    wpos, wrow = wall_positions(case)
-    is_p = wrow <= case.tank.pressure_rows
-    pos = np.concatenate(fluid_pos + [wpos[is_p], wpos[~is_p]])
+    walls = [(wall_positions(case), case.tank.pressure_rows, -1)]
+    walls += [(body_positions(case, body), body.pressure_rows, k) for k, body in enumerate(case.bodies)]
+    wall_p = [(wpos[wrow <= pr], k) for (wpos, wrow), pr, k in walls]
+    wall_d = [(wpos[wrow > pr], k) for (wpos, wrow), pr, k in walls]
+    pos = np.concatenate(fluid_pos + [w for w, _ in wall_p + wall_d])
     nf = sum(len(p) for p in fluid_pos)
-    nw, nd = int(is_p.sum()), int((~is_p).sum())
+    nw, nd = sum(len(w) for w, _ in wall_p), sum(len(w) for w, _ in wall_d)
     kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL), np.full(nd, DUMMY)]).astype(np.int8)
     material = np.concatenate(fluid_mat + [np.full(nw + nd, -1, dtype=np.int32)])
+    body = np.concatenate([np.full(nf, -1, dtype=np.int32)] + [np.full(len(w), k, dtype=np.int32)
+                                                                for w, k in wall_p + wall_d])
     dens = np.array([m.density for m in case.materials])
     visc = np.array([m.kinematic_viscosity for m in case.materials])
     density = np.where(material >= 0, dens[np.maximum(material, 0)], dens.min() if len(dens) else 1000.0)
     viscosity = np.where(material >= 0, visc[np.maximum(material, 0)], 0.0)
     n = len(pos)
     pos = np.ascontiguousarray(pos, dtype=np.float64)
+    velocity = np.zeros((n, dim))
+    for k, b in enumerate(case.bodies):  # a prescribed motion may start moving
+        velocity[body == k] = b.velocity(0.0)
     u0 = sigma0 = None
     if consolidation.active(case):  # initial excess pore pressure from the initial geometry
         u0, sigma0 = consolidation.initial_state(case, pos, material, kind)
     return Particles(
         position=pos,
-        velocity=np.zeros((n, dim)),
+        velocity=velocity,
         pressure=np.zeros(n),
         number_density=np.zeros(n),
         material=material,
@@ -131,6 +182,8 @@ def build_particles(case: Case) -> Particles:
         shear_strain=np.zeros(n) if rheology.active(case) else None,
         filtered_velocity=(np.zeros((n, case.dimension)) if rheology.active(case) and case.solver.shear_rate_filter > 0
                            else None),
+        body=body,
+        body_origin=pos[body >= 0].copy(),
     )
 
 

@@ -7,6 +7,7 @@
       run.json       manifest: version, command, times, completed flag, steps, timers, failure, resumes
       particles.h5   the canonical output (see output/hdf5.py); every snapshot is a checkpoint
       vtu/           <case>_NNNNNN.vtu per snapshot + <case>.pvd for ParaView
+      forces_<name>.csv  with rigid bodies: the force on each body, one row per step (bodies.py)
 
 A run ends in one of three ways, recorded in run.json ``status``:
 ``completed``; ``failed`` (a guard stopped it: a last snapshot marked
@@ -37,6 +38,7 @@ import tomli_w
 from . import __version__
 from .case import Case, CaseError, apply_overrides, case_to_dict, load_raw, parse_case
 from . import rheology
+from .bodies import ForceLog
 from .consolidation import pore_pressure_ratio
 from .output.hdf5 import HDF5Writer, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
@@ -148,23 +150,30 @@ def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False
     )
     h5 = HDF5Writer(out / "particles.h5", p, case.material_names, case.output.hdf5_compression,
                     attrs={"case": case.name, "dimension": case.dimension, "spacing": case.spacing},
-                    effective_viscosity=rheology.active(case))
+                    effective_viscosity=rheology.active(case), bodies=case.bodies)
     vtu = VTUSeries(out / "vtu", case.name) if case.output.vtu else None
-    return _execute(case, out, p, manifest, h5, vtu, quiet, log)
+    forces = ForceLog(out, [b.name for b in case.bodies]) if case.bodies else None
+    return _execute(case, out, p, manifest, h5, vtu, quiet, log, forces=forces)
 
 
 def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Writer, vtu: VTUSeries | None,
-             quiet: bool, log, restore: dict | None = None) -> dict:
+             quiet: bool, log, restore: dict | None = None, forces: ForceLog | None = None) -> dict:
     """The time loop with its output, guards and stop handling, shared by a new and a resumed run."""
     static = {"material": p.material, "kind": p.kind}
     timers_out = {"output": 0.0}
     holder: dict = {}
 
+    def on_step(sim: Simulation):  # rigid bodies: a row per step in each forces_<name>.csv
+        forces.append(sim.t, sim.stepper.bodies)
+
     def on_output(parts: Particles, t: float, step: int, status: str = "ok"):
         t0 = time.perf_counter()
         sim = holder["sim"]
         idx = h5.count
-        h5.write(parts, t, step, status, sim.checkpoint_state())
+        bodies = sim.stepper.bodies
+        h5.write(parts, t, step, status, sim.checkpoint_state(), None if bodies is None else bodies.state(t))
+        if forces is not None:
+            forces.flush()
         if vtu is not None:
             fields = {
                 "velocity": parts.velocity, "pressure": parts.pressure, "number_density": parts.number_density,
@@ -178,6 +187,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
                 fields["effective_viscosity"] = parts.viscosity
             if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
                 fields["shear_strain"] = parts.shear_strain
+            if bodies is not None:  # rigid bodies: the body index of each particle (-1 off the bodies)
+                fields["body"] = parts.body
             vtu.write(idx, t, parts.position, fields)
         manifest.update(steps=step, simulated_time=t, snapshots=h5.count, frozen_particles=int(sim.frozen.sum()))
         timers_out["output"] += time.perf_counter() - t0
@@ -185,7 +196,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
     t_start = 0.0 if restore is None else float(restore["time"])
     step_start = 0 if restore is None else int(restore["step"])
     progress = Progress(case.time.end_time, quiet=quiet, start_time=t_start, start_step=step_start)
-    sim = Simulation(case, p, on_output=on_output, progress=progress, log=log or _stderr_log(progress))
+    sim = Simulation(case, p, on_output=on_output, progress=progress, log=log or _stderr_log(progress),
+                     on_step=on_step if forces is not None else None)
     holder["sim"] = sim
     if restore is not None:
         sim.restore(restore)
@@ -210,6 +222,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
     finally:
         for sig, h in old_handlers.items():
             signal.signal(sig, h)
+        if forces is not None:
+            forces.close()
 
     prior = manifest.data
     wall = time.perf_counter() - wall0
@@ -307,7 +321,8 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
     pressure, effective viscosity, shear strain and filtered velocity. RunDirectoryError when the snapshot does not fit the case."""
     p = build_particles(case)
     if p.n != len(arr["static_kind"]) or not np.array_equal(p.kind, arr["static_kind"]) \
-            or not np.array_equal(p.material, arr["static_material"]):
+            or not np.array_equal(p.material, arr["static_material"]) \
+            or ("static_body" in arr and not np.array_equal(p.body, arr["static_body"])):
         raise RunDirectoryError(f"{h5_path}: its particles do not match {h5_path.parent / 'case.toml'}; cannot resume")
     p.position = np.ascontiguousarray(arr["position"], dtype=np.float64)
     p.velocity = np.ascontiguousarray(arr["velocity"], dtype=np.float64)
@@ -390,7 +405,8 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
     truncate(h5_path, drop)
     (run_dir / "case.toml").write_text(tomli_w.dumps(case_to_dict(case)))
     h5 = HDF5Writer(h5_path, p, case.material_names, case.output.hdf5_compression, append=True,
-                    effective_viscosity=rheology.active(case))
+                    effective_viscosity=rheology.active(case), bodies=case.bodies)
+    forces = ForceLog(run_dir, [b.name for b in case.bodies], resume_time=t_last) if case.bodies else None
     vtu = None
     if case.output.vtu:
         from .output.hdf5 import read_snapshots
@@ -408,4 +424,4 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
                 snapshots=h5.count, steps=int(attrs["step"]), simulated_time=t_last, resumes=resumes)
     data.pop("interrupted", None)
     manifest = Manifest(run_dir / "run.json", data)
-    return _execute(case, run_dir, p, manifest, h5, vtu, quiet, log, restore=state)
+    return _execute(case, run_dir, p, manifest, h5, vtu, quiet, log, restore=state, forces=forces)

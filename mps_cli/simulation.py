@@ -143,11 +143,12 @@ class Simulation:
     """Runs a case from its particles to `end_time`, calling `on_output(particles, time, step)` at each output time."""
 
     def __init__(self, case: Case, particles: Particles, on_output: Callable | None = None, progress: Progress | None = None,
-                 log: Callable[[str], None] | None = None):
+                 log: Callable[[str], None] | None = None, on_step: Callable | None = None):
         self.case = case
         self.p = particles
         self.stepper = Stepper(case, particles)
         self.on_output = on_output
+        self.on_step = on_step  # on_step(simulation) after every accepted step (the force files of the bodies, run.py)
         self.progress = progress
         self.log = log
         self.stats = RunStats()
@@ -168,17 +169,19 @@ class Simulation:
         # gravity-wave speed sqrt(g H): the free surface is explicit in time, so the Courant
         # condition must hold for surface waves too, not only for the flow speed
         self.wave_speed = wave_speed(case)
+        # the fastest a rigid body moves (m/s): the Courant condition holds for its particles too (bodies.py)
+        self.body_speed = 0.0 if self.stepper.bodies is None else self.stepper.bodies.max_speed
 
     def stable_dt(self, speed: float) -> float:
         """Largest time step (s) allowed now: dt <= courant l0 / (max|u| + sqrt(g H)) and, with the explicit
-        viscous scheme, the viscous limit."""
+        viscous scheme, the viscous limit; max|u| is at least the fastest speed of a body's motion table."""
         tm = self.case.time
         if not tm.adaptive:
             return tm.step
         c = self.stepper.c
         return min(
             tm.step,
-            c.courant_dt_limit(speed + self.wave_speed, tm.courant),
+            c.courant_dt_limit(max(speed, self.body_speed) + self.wave_speed, tm.courant),
             c.viscous_dt_limit(self.nu_max, tm.diffusion_number),
         )
 
@@ -233,14 +236,17 @@ class Simulation:
                 remaining = t_out - self.t
                 n_sub = max(1, math.ceil(remaining / self.stable_dt(self.speed) - 1e-9))
                 dt = remaining / n_sub
-                info = self.stepper.step(self.p, dt)
+                t_new = t_out if n_sub == 1 else self.t + dt
+                info = self.stepper.step(self.p, dt, self.t, t_new)
                 self.step_count += 1
-                self.t = t_out if n_sub == 1 else self.t + dt
+                self.t = t_new
                 self.dt = dt
                 st = self.stats
                 st.iterations.append(info.iterations)
                 st.dt_min, st.dt_max = min(st.dt_min, dt), max(st.dt_max, dt)
                 self._guard(info)
+                if self.on_step is not None:
+                    self.on_step(self)
                 if self.progress:
                     self.progress.update(self.t, self.step_count, dt, f"iters {info.iterations}")
                 if self.stop_requested:

@@ -17,6 +17,10 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 9. correct      u = u* - dt/rho grad P, x = x* + dt (u - u*)  (paper eq. 1)
 10. consolidation  excess pore pressure of liquefied materials, du_e/dt = c_v lap u_e
                    (consolidation.py; only when some material is liquefied)
+
+Rigid bodies (bodies.py; only with [[body]] tables): before 2 their moving particles take the step's mean velocity,
+in 3 they move to their exact position at the step's end, after 9 they take the table's velocity; the viscous force
+on each body is summed in 2 (from the same pair terms), the pressure force in 9 (an antisymmetric pair form).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from . import bodies as bd
 from . import consolidation as cons
 from . import operators as op
 from . import pressure as ppe
@@ -159,6 +164,8 @@ class Stepper:
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
+        # rigid bodies ([[body]]): their motion and the forces on them; None (and no cost) when there are none
+        self.bodies = bd.Bodies(case, particles) if case.bodies else None
         if self.rheology is not None and particles.shear_strain is None:  # particles not from build_particles
             particles.shear_strain = np.zeros(particles.n)
         if self.rheology is not None and s.shear_rate_filter > 0 and particles.filtered_velocity is None:
@@ -206,9 +213,13 @@ class Stepper:
         self.rebuilds = rebuilds
 
     # ------------------------------------------------------------------ step
-    def step(self, p: Particles, dt: float) -> StepInfo:
+    def step(self, p: Particles, dt: float, t_now: float = 0.0, t_new: float | None = None) -> StepInfo:
+        """One step of `dt` (s) from time `t_now` to `t_new` (s; default t_now + dt; only bodies use the times)."""
         c, s = self.c, self.case.solver
         t = time.perf_counter()
+        bodies = self.bodies
+        if bodies is not None:  # moving body particles at x(t_now), with the step's mean velocity (bodies.py)
+            bodies.start_step(p, t_now, t_now + dt if t_new is None else t_new, dt)
         x_n = p.position  # x^n (correct() makes new arrays): the overburden change of the consolidation
 
         # 1. neighbours at x^n
@@ -232,6 +243,9 @@ class Stepper:
                 self.visc_mode
             )
             u_star, x_star = predict(p.position, p.velocity, acc, p.kind, self.gravity, dt)
+            if bodies is not None:  # the viscous force on each body: the pair terms of acc (bodies.py)
+                bodies.viscous_force(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap,
+                                     c.n0_lap, c.lam, self.visc_mode, False)
         else:  # implicit, with the last step's pressure gradient at x^n in the solve (viscous.py)
             acc_prev = None
             if s.viscous_pressure in ("previous", "incremental"):
@@ -242,6 +256,12 @@ class Stepper:
                     acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
                                                   self.gravity, dt, acc_prev)
+            if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
+                u_solved = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
+                bodies.viscous_force(p.position, u_solved, p.kind, p.viscosity, p.density, start, index, c.re_lap,
+                                     c.n0_lap, c.lam, self.visc_mode, True)
+        if bodies is not None:  # moving body particles to x(t_new), exactly
+            bodies.move(x_star)
         t = self._tick("explicit", t)
 
         start, index, near_s, near_i = self._neighbors(x_star)
@@ -290,6 +310,10 @@ class Stepper:
         p.number_density = n_star
         p.free_surface = surface
         t = self._tick("correction", t)
+        if bodies is not None:  # the pressure force on each body: the pair terms of acc_p (bodies.py)
+            bodies.pressure_force(x_star, pressure, p.kind, near_s, near_i, c.re_n, c.n0)
+            bodies.end_step(p)
+            t = self._tick("bodies", t)
 
         # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
         if self.consolidation is not None:

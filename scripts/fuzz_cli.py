@@ -47,7 +47,7 @@ SAMPLES = {"number": [7, 3.5, -2.0, 0], "bool": [True, False], "str": ["x", "wat
            "list": [[1.0, "a"], [], [0.1, 0.2]], "table": [{"a": 1}, {}]}
 # every key name some table of the schema accepts (a typo that lands on one of them is not wrong beyond doubt)
 KNOWN_KEYS = set().union(*[set(t) for t in schema.SCHEMA.values()], schema.SCHEMA, schema.TOP_LEVEL,
-                         schema.MATERIAL_KEYS, schema.RHEOLOGY_KEYS, schema.BLOCK_KEYS, schema.POSTPROCESS_KEYS,
+                         schema.MATERIAL_KEYS, schema.RHEOLOGY_KEYS, schema.BLOCK_KEYS, schema.BODY_KEYS, schema.POSTPROCESS_KEYS,
                          schema.REFERENCE_KEYS, schema.EXPERIMENT_KEYS, schema.PAPER_MPS_KEYS)
 
 
@@ -83,11 +83,11 @@ def get(node, path):
 
 
 def key_name(path) -> str:
-    """The key path an error must name: fluid[i] for blocks, a vector's element as the vector."""
+    """The key path an error must name: fluid[i] for blocks, body[i] for bodies, a vector's element as the vector."""
     out = ""
     for i, k in enumerate(path):
         if isinstance(k, int):
-            if path[i - 1] == "fluid" and i == 1:
+            if path[i - 1] in ("fluid", "body") and i == 1:
                 out += f"[{k}]"
             else:
                 break

@@ -25,7 +25,7 @@ def test_every_schema_key_is_on_the_page_with_a_description():
     # every table of the schema is on the page
     covered = {id(k) for k in tables}
     for keys in [*c.SCHEMA.values(), c.MATERIAL_KEYS, c.RHEOLOGY_KEYS, c.BLOCK_KEYS, c.POSTPROCESS_KEYS,
-                 c.REFERENCE_KEYS, c.EXPERIMENT_KEYS, c.PAPER_MPS_KEYS]:
+                 c.BODY_KEYS, c.REFERENCE_KEYS, c.EXPERIMENT_KEYS, c.PAPER_MPS_KEYS]:
         assert id(keys) in covered
 
 

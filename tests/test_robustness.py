@@ -342,6 +342,26 @@ def test_resumed_run_matches_an_uninterrupted_one(solver, tmp_path):
     assert (tmp_path / "half" / "vtu" / "dambreak.pvd").read_text().count("<DataSet") == 7
 
 
+def test_resumed_run_with_a_moving_body_matches_an_uninterrupted_one(tmp_path):
+    """The same with a rigid body in prescribed motion (cases/spheric_test6.toml, coarse): its position is a pure
+    function of time, so the resumed run is bit for bit the uninterrupted one, and its force file continues
+    without a duplicated or a missing row (bodies.ForceLog)."""
+    spheric = CASES / "spheric_test6.toml"
+    over = ["particles.spacing=0.125", "time.step=0.02", "time.output_interval=0.25", "output.vtu=false"]
+    run_case(load_case(spheric, over + ["time.end_time=1.0"]), tmp_path / "full", quiet=True)
+    run_case(load_case(spheric, over + ["time.end_time=0.5"]), tmp_path / "half", quiet=True)
+    m = resume_run(tmp_path / "half", ["time.end_time=1.0"], quiet=True)
+    assert m["completed"] and m["resumes"][0]["from_time"] == pytest.approx(0.5)
+    a, b = _positions(tmp_path / "full"), _positions(tmp_path / "half")
+    assert sorted(a) == sorted(b) == [0.0, 0.25, 0.5, 0.75, 1.0]
+    for t in a:
+        for k in ("position", "velocity", "pressure"):
+            diff = np.abs(a[t][k] - b[t][k]).max()
+            assert diff == 0.0, f"{k} at t = {t}: max difference {diff:.3g}"
+    full, half = ((d / "forces_square.csv").read_text() for d in (tmp_path / "full", tmp_path / "half"))
+    assert full == half and len(full.splitlines()) == m["steps"] + 1
+
+
 def test_resume_refuses_a_changed_case_and_a_finished_run(tmp_path):
     out = tmp_path / "run"
     assert invoke("run", DAMBREAK, "--out", out, "-q", *tiny_args(0.01)).exit_code == 0

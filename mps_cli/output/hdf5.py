@@ -26,6 +26,19 @@ Layout (documented in docs/user-guide/outputs.md; fields may be added, never ren
         filtered_velocity (N, dim)     m/s, the low-pass filtered velocity of the shear rate
                                        (solver.shear_rate_filter > 0 with a yield-stress material only)
 
+With rigid bodies ([[body]], bodies.py) also::
+
+    /particles/body       (N,) int32   body index of each particle (-1: fluid and tank); attribute body_names
+    /bodies/<name>        group, attributes index, shape, motion; one row per snapshot (row k: snapshot k):
+        particles         (M,) int64   indices of the body's particles
+        time              (S,) s       the snapshot's time
+        step              (S,) int64
+        force_pressure    (S, dim) N/m force of the fluid on the body in the snapshot's last step, pressure part
+        force_viscous     (S, dim) N/m viscous part (per metre in 2D; zero at t = 0)
+        moment            (S,) N m/m   about the current centre, pressure + viscous
+        centre            (S, dim) m   the body's centre
+        velocity          (S, dim) m/s the body's velocity
+
 The file is opened for each snapshot and closed (flushed) right after it, so
 between snapshots it is always complete on disk and a killed run leaves every
 earlier snapshot readable. A snapshot interrupted while being written lacks
@@ -43,6 +56,7 @@ from ..consolidation import pore_pressure_ratio
 from ..particles import Particles
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "number_density", "free_surface")
+BODY_SERIES = ("time", "step", "force_pressure", "force_viscous", "moment", "centre", "velocity")  # /bodies/<name>
 STATE_FIELDS = ("density", "frozen", "neighbour_reference")
 
 
@@ -50,13 +64,17 @@ class HDF5Writer:
     """Appends snapshots to ``particles.h5``; `append=True` continues an existing file (resume)."""
 
     def __init__(self, path: Path, particles: Particles, material_names: list[str], compression: bool = False,
-                 attrs=None, append: bool = False, effective_viscosity: bool = False):
+                 attrs=None, append: bool = False, effective_viscosity: bool = False, bodies=()):
         self.path = Path(path)
         self.effective_viscosity = effective_viscosity  # write particles.viscosity as effective_viscosity
         self.opts = {"compression": "gzip", "compression_opts": 4} if compression else {}
+        self.bodies = tuple(bodies)  # the case's [[body]] definitions (case.Body)
         if append:
-            with h5py.File(self.path, "r") as f:
+            with h5py.File(self.path, "a") as f:
                 self.count = len(f["snapshots"])
+                for b in self.bodies:  # rows of snapshots a resumed run dropped (or one cut off while written)
+                    for k in BODY_SERIES:
+                        f["bodies"][b.name][k].resize(self.count, axis=0)
             return
         with h5py.File(self.path, "w") as f:
             g = f.create_group("particles")
@@ -66,15 +84,25 @@ class HDF5Writer:
             for k, v in (attrs or {}).items():
                 f.attrs[k] = v
             f.create_group("snapshots")
+            if self.bodies:
+                _body_groups(f, particles, self.bodies)
         self.count = 0
 
-    def write(self, particles: Particles, time: float, step: int, status: str = "ok", state: dict | None = None) -> str:
-        """Append one snapshot; `state` as from Simulation.checkpoint_state (dt, max_speed, frozen, neighbour_reference)."""
+    def write(self, particles: Particles, time: float, step: int, status: str = "ok", state: dict | None = None,
+              bodies: dict | None = None) -> str:
+        """Append one snapshot; `state` as from Simulation.checkpoint_state (dt, max_speed, frozen, neighbour_reference),
+        `bodies` as from bodies.Bodies.state (the /bodies/<name> rows)."""
         state = state or {}
         name = f"{self.count:06d}"
         n, dim = particles.position.shape
         ref = state.get("neighbour_reference")
         with h5py.File(self.path, "a") as f:
+            for b in self.bodies:  # first, so that a row cut off is always the last and past the last snapshot
+                row = {"time": float(time), "step": int(step), **(bodies or {}).get(b.name, {})}
+                for k in BODY_SERIES:
+                    ds = f["bodies"][b.name][k]
+                    ds.resize(self.count + 1, axis=0)
+                    ds[self.count] = row.get(k, 0.0)
             g = f["snapshots"].create_group(name)
             g.attrs["time"] = float(time)
             g.attrs["step"] = int(step)
@@ -107,6 +135,32 @@ class HDF5Writer:
         """Nothing stays open between snapshots; kept for symmetry."""
 
 
+def _body_groups(f, particles: Particles, bodies) -> None:
+    """/particles/body and the /bodies/<name> groups with empty, growing series (layout in the module docstring)."""
+    dim = particles.position.shape[1]
+    f["particles"].create_dataset("body", data=particles.body.astype(np.int32))
+    f["particles"].attrs["body_names"] = np.array([b.name for b in bodies], dtype=h5py.string_dtype())
+    g = f.create_group("bodies")
+    for k, b in enumerate(bodies):
+        bg = g.create_group(b.name)
+        bg.attrs.update(index=k, shape=b.shape, motion=b.motion)
+        bg.create_dataset("particles", data=np.flatnonzero(particles.body == k).astype(np.int64))
+        for key in BODY_SERIES:
+            width = (dim,) if key in ("force_pressure", "force_viscous", "centre", "velocity") else ()
+            dtype = np.int64 if key == "step" else np.float64
+            bg.create_dataset(key, shape=(0, *width), maxshape=(None, *width), dtype=dtype, chunks=(64, *width))
+
+
+def read_bodies(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    """{name: {series: array}} from /bodies (module docstring), the rows of complete snapshots only; {} without
+    bodies."""
+    with h5py.File(path, "r") as f:
+        if "bodies" not in f:
+            return {}
+        n = sum(1 for s in f["snapshots"] if is_complete(f["snapshots"][s]))
+        return {name: {k: g[k][:n] for k in BODY_SERIES} for name, g in f["bodies"].items()}
+
+
 def is_complete(g) -> bool:
     """A snapshot group written to the end (older files without the attribute: all base fields present)."""
     if "complete" in g.attrs:
@@ -125,6 +179,8 @@ def read_snapshots(path: Path, fields=None):
             "kind": f["particles/kind"][()],
             "material_names": [s.decode() if isinstance(s, bytes) else str(s) for s in f["particles"].attrs["material_names"]],
         }
+        if "body" in f["particles"]:  # rigid bodies
+            static["body"] = f["particles/body"][()]
         snaps = []
         for name in sorted(f["snapshots"]):
             g = f["snapshots"][name]
@@ -153,6 +209,8 @@ def read_state(path: Path, name: str) -> tuple[dict, dict]:
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in g.attrs.items()}
         arrays = {k: g[k][()] for k in g}
         static = {"material": f["particles/material"][()], "kind": f["particles/kind"][()]}
+        if "body" in f["particles"]:
+            static["body"] = f["particles/body"][()]
     return attrs, {**arrays, **{"static_" + k: v for k, v in static.items()}}
 
 

@@ -1,7 +1,8 @@
 """VTU particle files (meshio) and the ParaView ``.pvd`` collection of them.
 
 Each snapshot becomes ``vtu/<case>_NNNNNN.vtu``: particles as VTK vertex
-cells, every field as point data (material as an integer field), 2D
+cells, every field as point data (material, kind and, with rigid bodies, body as
+integer fields), 2D
 positions padded with z = 0. The ``.pvd`` file is rewritten after every
 snapshot, so ParaView opens the whole series (with its times) at any moment.
 """
@@ -73,4 +74,6 @@ def particle_fields(particles_static: dict, snap: dict) -> dict[str, np.ndarray]
     fields = {k: v for k, v in snap.items() if k not in ("position", "neighbour_reference")}
     fields["material"] = particles_static["material"].astype(np.int32)
     fields["kind"] = particles_static["kind"].astype(np.int32)
+    if "body" in particles_static:  # rigid bodies: body index per particle, -1 off the bodies
+        fields["body"] = particles_static["body"].astype(np.int32)
     return fields

@@ -248,3 +248,23 @@ def plot_compare_lateral(path: Path, results: dict[str, tuple], times: list[floa
     axs[0, 0].legend(fontsize=7)
     fig.suptitle(title)
     _save(fig, path)
+
+
+def plot_forces(path: Path, f: dict[str, np.ndarray], name: str, title: str):
+    """A body's force components (N/m: pressure, viscous, total, in x and y) and its moment (N m/m) against time."""
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for ax, comp in ((ax1, "x"), (ax2, "y")):
+        ax.plot(f["t"], f[f"f{comp}_p"], "-", color="C0", lw=0.6, alpha=0.8, label=f"pressure f{comp}_p")
+        ax.plot(f["t"], f[f"f{comp}_v"], "-", color="C1", lw=0.9, label=f"viscous f{comp}_v")
+        ax.plot(f["t"], f[f"f{comp}"], "-", color="k", lw=0.6, alpha=0.6, label=f"total f{comp}")
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.set_ylabel(f"force {comp} (N/m)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    mx = ax2.twinx()
+    mx.plot(f["t"], f["moment"], ":", color="C2", lw=0.8)
+    mx.set_ylabel("moment (N m/m, dotted)", color="C2")
+    ax2.set_xlabel("time (s)")
+    ax1.set_title(f"{title}: force of the fluid on body {name!r}, every step")
+    _save(fig, path)

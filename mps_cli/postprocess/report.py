@@ -7,7 +7,9 @@ One run, into RUN_DIR/post/ (or --out):
     displacement.csv, .png        surface displacement of the initial top row per time (Fig. 3a)
     profile.csv, .png             sand-surface profile, initial and per time (Fig. 3b)
     particles_t<t>_<colour>.png   particle pictures (Fig. 2)
-    summary.json                  derived numbers beside the paper's and the experiment's
+    forces_<name>.png             with rigid bodies: the force components and moment of each body against time
+    summary.json                  derived numbers beside the paper's and the experiment's (bodies: the force means
+                                  over the last half of the run, forces.py)
 
 Several runs (--compare), into --out (default: <parent of the first run>/compare/):
 
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import forces as fo
 from . import front as fr
 from . import lateral as lt
 from .rundir import PostprocessError, Run, load_run
@@ -77,7 +80,7 @@ def analyse_run(run: Run, indices: list[int]) -> dict:
     dam = fr.dambreak_errors(curves["T"], curves["Z"]) if "Z" in curves else None
     cfg = lt.lateral_config(run)
     lat = lt.analyse(run, cfg, indices) if cfg is not None else None
-    return {"curves": curves, "dambreak": dam, "lateral": lat, "config": cfg}
+    return {"curves": curves, "dambreak": dam, "lateral": lat, "config": cfg, "bodies": fo.body_forces(run)}
 
 
 def summary_of(run: Run, indices: list[int], a: dict) -> dict:
@@ -122,6 +125,11 @@ def summary_of(run: Run, indices: list[int], a: dict) -> dict:
             },
             "metrics": [{k: (_num(v) if not isinstance(v, str) else v) for k, v in m.items()} for m in a["lateral"]["metrics"]],
         }
+    if a.get("bodies"):
+        s["bodies"] = {**fo.summary(a["bodies"]),
+                       "definition": "time-mean of each column of forces_<name>.csv over the last half of the run "
+                                     "(t >= t_end / 2); fx = fx_p + fx_v, fy = fy_p + fy_v; force of the fluid on the "
+                                     "body, N/m (per metre in 2D), moment about its current centre N m/m"}
     return s
 
 
@@ -155,6 +163,8 @@ def table(summary: dict) -> str:
         lines.append(f"mean velocity of that material over the last {g['rate_window_s']:g} s: fastest particle "
                      f"{g['max_material_rate_m_s_end'] * 1e3:.2f} mm/s (99th percentile "
                      f"{g['p99_material_rate_m_s_end'] * 1e3:.2f} mm/s)")
+    if summary.get("bodies"):
+        lines += fo.table_lines({k: v for k, v in summary["bodies"].items() if k != "definition"})
     d = summary.get("dambreak")
     if d and d["error_martin_moyce"] is None:  # a short run: it ends before the references' window
         lines.append(f"dam-break front: no error against the references (the run ends before T = {d['window_T'][0]:g})")
@@ -206,6 +216,8 @@ def postprocess_run(run_dir, times: list[float] | None = None, out=None, colouri
             pl.plot_displacement(out / "displacement.png", lat, a["config"], run.case.reference, title)
             pl.plot_profile(out / "profile.png", lat, a["config"], run.case.reference, title)
     if plots:
+        for name, f in a["bodies"].items():
+            pl.plot_forces(out / f"forces_{name}.png", f, name, title)
         for i in indices:
             for col in colourings:
                 pl.plot_particles(out / f"particles_t{ttag(run.times[i])}_{col}.png", run, i, col,

@@ -1,0 +1,341 @@
+"""Rigid bodies in the flow (``[[body]]``): their prescribed motion, and the force and moment the fluid exerts on them.
+
+A body is a set of wall particles inside its outline (``particles.body_positions``; kind WALL for its first
+``pressure_rows`` rows, which take part in the pressure equation like the tank's, DUMMY for the rest) with a
+per-particle index ``Particles.body``. Everywhere in the step they are wall particles like the tank's (number
+density, Dirichlet / pressure rows, collisions, the no-slip viscous partner at their own velocity).
+
+Motion (``motion = "prescribed"``): the body translates rigidly, x_i(t) = x_i(0) + X(t), with X(t) the exact
+integral of the piecewise-linear velocity table (``case.Body.displacement``), a pure function of time: nothing of
+it is state, so ``--resume`` continues it exactly. During the step from t to t' = t + dt its particles carry the
+step's mean velocity (X(t') - X(t)) / dt (what the viscous term, the collision and the divergence of the mixed
+pressure source see) and move from X(t) to X(t') in the prediction; after the step they carry v(t'), the table's
+velocity (written to the snapshots and to the force file).
+
+Force on body b, pressure and viscous parts apart, N/m in 2D (m_i = rho_i l0^d, fluid particles i, j in b):
+
+viscous: minus the momentum per unit time that the body's particles give the fluid through the pair terms of the
+step's own viscous operator, F_v,b = -sum_i m_i (2d/(n0 lambda)) sum_{j in b} nu_ij (u_j - u_i) w_ij
+(``operators.viscous_acceleration``: the reference paper's eq. 2, a wall partner's nu_ij = nu_i; with the implicit
+scheme the same Laplacian with the solved u* and the pair viscosity of ``viscous.py``), at x^n. These pair terms
+are what the fluid receives from the body, so this is Newton's third law on the discrete operator.
+
+pressure: the step's gradient (``operators.pressure_acceleration``) is not antisymmetric: its pair term has
+P_j - P^_i with P^_i the minimum around i (Koshizuka & Oka 1996, eq. 11), and with the corrective matrix of
+Khayyer & Gotoh (2011) the fluid-fluid terms do not cancel either, so the part of a fluid particle's acceleration
+that comes from the body's particles is not the force on the body (it gave -27 N/m for the 196 N/m buoyancy of a
+submerged box: tests/test_bodies.py). The force is taken instead from the antisymmetric, momentum-conserving pair
+form of the gradient (the conservative MPS gradient of Khayyer & Gotoh 2008, Coastal Eng. 55:236, eq. 11; the
+symmetric pressure term of SPH, Monaghan 1992),
+
+    F_p,b = sum_i sum_{j in b} l0^d (d/n0) (P_i + P_j - 2 P_ref,b) w_ij r_ij / |r_ij|^2,     r_ij = x_j - x_i,
+
+at the predicted positions and the pressure of the correction step. On the l0 lattice the sum over the pairs across
+a flat face is exactly the pressure at the face times its area for a uniform or linear pressure (the lattice sum
+(d/n0) sum_{r_z > 0} w r_z^2 / r^2 = 1/2); the dummy rows take the pressure of their nearest pressure-row particle
+so that every pair within re counts. A uniform pressure exerts no force on a closed body, but the discrete sum over
+the outline of a moving body among disordered fluid particles does not vanish exactly; P_ref,b, the mean pressure
+of the body's particles, takes that level out (in a closed box the level is set only by the compressibility term
+and lies far above the dynamic pressure).
+
+Moment: the z component of sum (x - c_b) x f about the body's current centre c_b, each pair force applied at the
+pair's midpoint (pressure) or at the body particle (viscous); N m per m in 2D. The collision impulses of the step
+are not counted.
+
+Output: ``forces_<name>.csv`` in the run directory, one row per step (:class:`ForceLog`), and the values at each
+snapshot in ``particles.h5`` under ``/bodies/<name>`` (``output/hdf5.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+from . import operators as op
+from .case import Case
+from .jit import PRANGE
+from .operators import DUMMY, FLUID, distance2, pair_viscosity, weight
+
+CSV_COLUMNS = ("t", "fx_p", "fy_p", "fx_v", "fy_v", "moment", "x", "y", "u", "v")
+CSV_UNITS = "s, N/m (forces per metre), N m/m (moment about the current centre), m (centre), m/s (velocity)"
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True, parallel=PRANGE)
+def near_bodies(kind, body, start, index):
+    """(n,) int8: 1 for fluid particles with a body particle in their neighbour list (the rows of the force kernels)."""
+    n = kind.shape[0]
+    out = np.zeros(n, dtype=np.int8)
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        for q in range(start[i], start[i + 1]):
+            if body[index[q]] >= 0:
+                out[i] = 1
+                break
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bodies, mass_scale, p_ref, centres):
+    """(len(rows), n_bodies, 3): per fluid particle i = rows[r], the pressure force (N/m in 2D: x, y) and its z moment
+    (about `centres`, (n_bodies, dim) m) on each body, from the antisymmetric pair form (module docstring)
+
+        f_ij = l0^d (d/n0) (P_i + P_j - 2 P_ref,b) w_ij r_ij / |r_ij|^2,   j in body b,
+
+    applied at the pair's midpoint. `pressure` (Pa) of the body particles: that of the step's pressure rows, carried
+    into the dummy rows (:class:`Bodies`); `p_ref` (n_bodies,) Pa, `mass_scale` = l0^d (m^d)."""
+    m = rows.shape[0]
+    dim = pos.shape[1]
+    out = np.zeros((m, n_bodies, 3))
+    for r in prange(m):
+        i = rows[r]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            b = body[j]
+            if b < 0:
+                continue
+            r2 = distance2(pos, i, j)
+            rr = math.sqrt(r2)
+            if rr >= re or r2 == 0.0:
+                continue
+            f = mass_scale * dim / n0 * (pressure[i] + pressure[j] - 2.0 * p_ref[b]) * weight(rr, re) / r2
+            fx = f * (pos[j, 0] - pos[i, 0])  # 2D (case.py refuses 3D)
+            fy = f * (pos[j, 1] - pos[i, 1])
+            out[r, b, 0] += fx
+            out[r, b, 1] += fy
+            out[r, b, 2] += (0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]) * fy \
+                - (0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]) * fx
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def viscous_forces(rows, pos, vel, kind, nu, rho, body, start, index, re, n0, lam, mode, implicit, n_bodies,
+                   mass_scale, centres):
+    """(len(rows), n_bodies, 3): per fluid particle i = rows[r], the force (x, y) and z moment on each body from
+    -m_i times its pair terms of the viscous acceleration (module docstring): nu_ij = nu_i for a wall partner
+    (``operators.viscous_acceleration``), or with `implicit` the pair viscosity of a wall with a viscosity of its own
+    (``viscous.py``); `vel` the velocities the step's viscous term used (the solved u* when implicit)."""
+    m = rows.shape[0]
+    dim = pos.shape[1]
+    coef = 2.0 * dim / (n0 * lam)
+    out = np.zeros((m, n_bodies, 3))
+    for r in prange(m):
+        i = rows[r]
+        mass = rho[i] * mass_scale
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            b = body[j]
+            if b < 0 or j == i:
+                continue
+            r2 = distance2(pos, i, j)
+            rr = math.sqrt(r2)
+            if rr >= re or r2 <= 0.0:
+                continue
+            nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode) if implicit and nu[j] > 0.0 else nu[i]
+            s = -mass * coef * nij * weight(rr, re)
+            fx = s * (vel[j, 0] - vel[i, 0])
+            fy = s * (vel[j, 1] - vel[i, 1])
+            out[r, b, 0] += fx
+            out[r, b, 1] += fy
+            out[r, b, 2] += (pos[j, 0] - centres[b, 0]) * fy - (pos[j, 1] - centres[b, 1]) * fx
+    return out
+
+
+# --------------------------------------------------------------------------- the bodies of a run
+class Bodies:
+    """The bodies of a case during a run: their motion applied to the particles, and the last step's forces."""
+
+    def __init__(self, case: Case, particles):
+        self.defs = case.bodies
+        self.names = [b.name for b in self.defs]
+        self.dim, self.l0 = case.dimension, case.spacing
+        self.mass_scale = case.spacing ** case.dimension  # m^d: m_i = rho_i l0^d
+        self.body = np.ascontiguousarray(particles.body, dtype=np.int32)  # per particle, -1 off the bodies
+        body = self.body
+        self.index = np.flatnonzero(body >= 0)  # the body particles, in the order of particles.body_origin
+        self.of = body[self.index]
+        self.origin = np.asarray(particles.body_origin, dtype=np.float64)  # their positions at t = 0, m
+        moving = np.array([b.motion == "prescribed" for b in self.defs], dtype=bool)
+        self.moving = moving[self.of]  # per body particle
+        self.moving_index = self.index[self.moving]
+        self.centre0 = np.array([b.initial_centre for b in self.defs], dtype=np.float64)
+        # the fastest a body moves (m/s): a Courant speed for the time step (simulation.py)
+        speeds = [math.sqrt(sum(x * x for x in v)) for b in self.defs for v in b.motion_velocity]
+        self.max_speed = max(speeds, default=0.0)
+        n = len(self.defs)
+        self.force_pressure = np.zeros((n, self.dim))  # N/m in 2D, of the last step
+        self.force_viscous = np.zeros((n, self.dim))
+        self.moment = np.zeros(n)  # N m/m about the current centre, pressure + viscous
+        self._moment_viscous = np.zeros(n)
+        self._d_new = None
+        self.counts = np.bincount(self.of, minlength=n).astype(np.float64)
+        self.dummy_of, self.dummy_src, self.dummy_share = _nearest_pressure_rows(self.index, self.of, particles.kind,
+                                                                                 self.origin)
+        self._t = self._t_new = 0.0
+
+    # ---------------------------------------------------------------- motion
+    def displacement(self, t: float) -> np.ndarray:
+        """(n_bodies, dim) m: X(t), exact (case.Body.displacement)."""
+        return np.array([b.displacement(t) for b in self.defs], dtype=np.float64)
+
+    def velocity(self, t: float) -> np.ndarray:
+        """(n_bodies, dim) m/s: the table's velocity at t."""
+        return np.array([b.velocity(t) for b in self.defs], dtype=np.float64)
+
+    def centres(self, t: float) -> np.ndarray:
+        """(n_bodies, dim) m: the bodies' centres at t."""
+        return self.centre0 + self.displacement(t)
+
+    def start_step(self, p, t: float, t_new: float, dt: float) -> None:
+        """Before the step from t to t_new: moving body particles at x(0) + X(t), with the step's mean velocity."""
+        self._t, self._t_new = t, t_new
+        if not self.moving_index.size:
+            return
+        d0, d1 = self.displacement(t), self.displacement(t_new)
+        of = self.of[self.moving]
+        p.position[self.moving_index] = self.origin[self.moving] + d0[of]
+        p.velocity[self.moving_index] = ((d1 - d0) / dt)[of]
+        self._d_new = d1
+
+    def move(self, x_star: np.ndarray) -> None:
+        """The prediction of the moving body particles: x(0) + X(t_new)."""
+        if self.moving_index.size:
+            x_star[self.moving_index] = self.origin[self.moving] + self._d_new[self.of[self.moving]]
+
+    def end_step(self, p) -> None:
+        """After the step: moving body particles carry the table's velocity v(t_new)."""
+        if self.moving_index.size:
+            p.velocity[self.moving_index] = self.velocity(self._t_new)[self.of[self.moving]]
+
+    # ---------------------------------------------------------------- forces
+    def viscous_force(self, pos, vel, kind, nu, rho, start, index, re, n0, lam, mode, implicit) -> None:
+        """The step's viscous force and its moment on each body (module docstring), at x^n (centres at t)."""
+        rows = np.flatnonzero(near_bodies(kind, self.body, start, index))
+        out = viscous_forces(rows, pos, vel, kind, nu, rho, self.body, start, index, re, n0, lam, mode,
+                             implicit, len(self.defs), self.mass_scale, self.centres(self._t))
+        tot = out.sum(axis=0)
+        self.force_viscous = tot[:, : self.dim].copy()
+        self._moment_viscous = tot[:, 2].copy()
+
+    def pressure_force(self, pos, pressure, kind, start, index, re, n0) -> None:
+        """The step's pressure force and its moment on each body (module docstring), at x* (centres at t_new)."""
+        rows = np.flatnonzero(near_bodies(kind, self.body, start, index))
+        p = pressure.copy()  # the dummy rows carry the pressure of their nearest pressure-row particles
+        p[self.dummy_of] = 0.0
+        np.add.at(p, self.dummy_of, self.dummy_share * pressure[self.dummy_src])
+        p_ref = np.bincount(self.of, p[self.index], minlength=len(self.defs)) / self.counts
+        out = pressure_forces(rows, pos, p, kind, self.body, start, index, re, n0, len(self.defs), self.mass_scale,
+                              p_ref, self.centres(self._t_new))
+        tot = out.sum(axis=0)
+        self.force_pressure = tot[:, : self.dim].copy()
+        self.moment = tot[:, 2] + self._moment_viscous
+
+    def state(self, t: float) -> dict:
+        """{name: {field: value}} at time t (s), the last step's forces: what the snapshots and the force file keep."""
+        c, v = self.centres(t), self.velocity(t)
+        return {name: {"force_pressure": self.force_pressure[k].copy(), "force_viscous": self.force_viscous[k].copy(),
+                       "moment": float(self.moment[k]), "centre": c[k], "velocity": v[k]}
+                for k, name in enumerate(self.names)}
+
+
+def _nearest_pressure_rows(index, of, kind, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dummy, source, share): each body dummy particle (`dummy`, particle indices) takes the mean pressure of the
+    pressure-row particles of its body nearest to it (ties shared: a symmetric body stays symmetric), from the
+    positions at t = 0 (the body is rigid); `source` are those particles' indices, `share` their weights 1/ties."""
+    from scipy.spatial import cKDTree
+
+    dummies, sources, shares = [], [], []
+    for b in np.unique(of):
+        sel = np.flatnonzero(of == b)
+        wall = sel[kind[index[sel]] != DUMMY]
+        dummy = sel[kind[index[sel]] == DUMMY]
+        if not dummy.size or not wall.size:
+            continue
+        tree = cKDTree(origin[wall])
+        d, _ = tree.query(origin[dummy])
+        for k, near in enumerate(tree.query_ball_point(origin[dummy], d * (1 + 1e-6) + 1e-12)):
+            dummies += [index[dummy[k]]] * len(near)
+            sources += [index[wall[x]] for x in near]
+            shares += [1.0 / len(near)] * len(near)
+    return (np.array(dummies, dtype=np.int64), np.array(sources, dtype=np.int64), np.array(shares, dtype=np.float64))
+
+
+# --------------------------------------------------------------------------- forces_<name>.csv
+def force_file(run_dir: Path, name: str) -> Path:
+    return Path(run_dir) / f"forces_{name}.csv"
+
+
+class ForceLog:
+    """``forces_<name>.csv`` per body in the run directory: a header line, then one row per step (CSV_COLUMNS).
+
+    Rows are appended as the steps go and flushed at every snapshot, so after a kill the file holds at least every
+    row up to the last snapshot; a resumed run (`resume_time`, the snapshot's time in s) first drops the rows after
+    it (and a row cut off mid-line), so the file continues without a duplicated or a missing row. The time is
+    written with 17 significant digits (it reads back to the same float), the rest with 12.
+    """
+
+    def __init__(self, run_dir: Path, names: list[str], resume_time: float | None = None):
+        self.paths = [force_file(run_dir, n) for n in names]
+        self.files = []
+        for path in self.paths:
+            if resume_time is None or not path.is_file():
+                path.write_text(",".join(CSV_COLUMNS) + "\n")
+            else:
+                path.write_text("".join(_rows_until(path, resume_time)))
+            self.files.append(open(path, "a"))
+
+    def append(self, t: float, bodies: Bodies) -> None:
+        """One row per body: the last step's forces at time t (s)."""
+        st = bodies.state(t)
+        for fh, name in zip(self.files, bodies.names):
+            s = st[name]
+            vals = [*s["force_pressure"][:2], *s["force_viscous"][:2], s["moment"], *s["centre"][:2], *s["velocity"][:2]]
+            fh.write(f"{t:.17g}," + ",".join(f"{float(v):.12g}" for v in vals) + "\n")
+
+    def flush(self) -> None:
+        for fh in self.files:
+            fh.flush()
+
+    def close(self) -> None:
+        for fh in self.files:
+            fh.close()
+
+
+def _rows_until(path: Path, t_last: float) -> list[str]:
+    """The header and the complete rows of a force file with t <= t_last (s)."""
+    lines = path.read_text().splitlines(keepends=True)
+    keep = [",".join(CSV_COLUMNS) + "\n"]
+    for line in lines[1:]:
+        parts = line.rstrip("\n").split(",")
+        if not line.endswith("\n") or len(parts) != len(CSV_COLUMNS):
+            break
+        try:
+            t = float(parts[0])
+        except ValueError:
+            break
+        if t > t_last:
+            break
+        keep.append(line)
+    return keep
+
+
+def read_forces(path: Path) -> dict[str, np.ndarray]:
+    """A force file as {column: (rows,) array}; a row cut off mid-line (a killed run) is left out."""
+    text = Path(path).read_text().splitlines()
+    if not text or text[0].split(",") != list(CSV_COLUMNS):
+        raise ValueError(f"{path}: not a force file (expected the header {','.join(CSV_COLUMNS)})")
+    rows = []
+    for line in text[1:]:
+        parts = line.split(",")
+        if len(parts) != len(CSV_COLUMNS):
+            continue
+        try:
+            rows.append([float(x) for x in parts])
+        except ValueError:
+            continue
+    arr = np.array(rows, dtype=np.float64).reshape(-1, len(CSV_COLUMNS))
+    return {c: arr[:, k] for k, c in enumerate(CSV_COLUMNS)}
