@@ -82,7 +82,8 @@ def measure(run_dir: Path, times: list[float] | None):
 
 def observed_order(h, f):
     """(p, f_inf) from three spacings h (coarse to fine) and values f, or (nan, nan) unless they converge
-    monotonically: solves (f1 - f2) / (f2 - f3) = (h1^p - h2^p) / (h2^p - h3^p) for p by bisection."""
+    monotonically with an order p in [0.05, 8]: solves (f1 - f2) / (f2 - f3) = (h1^p - h2^p) / (h2^p - h3^p)
+    for p by bisection."""
     (h1, h2, h3), (f1, f2, f3) = h, f
     e12, e23 = f1 - f2, f2 - f3
     if e23 == 0 or e12 * e23 <= 0:
@@ -186,8 +187,10 @@ def main(argv=None) -> int:
                 f = [r[f"{q}_t={t:g}"] for r in rows[-3:]]
                 p, finf = observed_order(hs, f)
                 rich.append({"quantity": q, "time": t, "order": p, "extrapolated": finf})
+                why = ("not monotone" if (f[0] - f[1]) * (f[1] - f[2]) <= 0 else
+                       "monotone, but the differences do not shrink as any order p in [0.05, 8] would have them")
                 lines.append(f"* {lab} at {t:g} s: " + (f"p = {p:.2f}, converged estimate {finf:.3f} {u}"
-                             if math.isfinite(p) else "not monotone (no estimate): " + " / ".join(f"{v:.3f}" for v in f)))
+                             if math.isfinite(p) else f"{why} (no estimate): " + " / ".join(f"{v:.3f}" for v in f)))
         summary["richardson"] = rich
     (a.out / "convergence.md").write_text("\n".join(lines) + "\n")
     (a.out / "convergence.json").write_text(json.dumps(summary, indent=1, default=float))
