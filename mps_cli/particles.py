@@ -130,10 +130,26 @@ def body_positions(case: Case, body) -> tuple[np.ndarray, np.ndarray]:
     l0 = case.spacing
     if body.shape == "box":
         pts = _lattice(body.min, body.max, l0)
-    else:
-        k = int(math.ceil(body.radius / l0))
-        pts = _lattice([c - k * l0 for c in body.centre], [c + k * l0 for c in body.centre], l0)
-    return wall_rows(pts, outline_depth(pts, body), l0, body.wall_rows)
+        return wall_rows(pts, outline_depth(pts, body), l0, body.wall_rows)
+    k = int(math.ceil(body.radius / l0))
+    pts = _lattice([c - k * l0 for c in body.centre], [c + k * l0 for c in body.centre], l0)
+    return wall_rows(pts, _chessboard_depth(pts, outline_depth(pts, body) > 0, 2 * k, l0), l0, body.wall_rows)
+
+
+def _chessboard_depth(pts: np.ndarray, inside: np.ndarray, m: int, l0: float) -> np.ndarray:
+    """Depth (m) of the points of an m^d lattice (C order, as _lattice makes it) inside a curved outline, counted in
+    lattice steps to the nearest point outside along any of the 3^d - 1 neighbour directions, (steps - 1/2) l0.
+
+    For a box this is the distance to the nearest face, as the tank's rows count it; on a circle the rows then
+    close up: every row is connected through edge neighbours, with no diagonal gap of sqrt(2) l0 that a fluid
+    particle pressed against the body could slip through (the Euclidean depth leaves such gaps, and at D/l0 = 10
+    fluid particles got into the hollow interior of a towed cylinder)."""
+    from scipy.ndimage import distance_transform_cdt
+
+    grid = np.zeros((m + 2,) * pts.shape[1], dtype=bool)
+    grid[(slice(1, -1),) * pts.shape[1]] = inside.reshape((m,) * pts.shape[1])
+    steps = distance_transform_cdt(grid, metric="chessboard")[(slice(1, -1),) * pts.shape[1]].ravel()
+    return np.where(inside, (steps - 0.5) * l0, 0.0)
 
 
 def build_particles(case: Case) -> Particles:

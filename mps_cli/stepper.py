@@ -18,9 +18,11 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 10. consolidation  excess pore pressure of liquefied materials, du_e/dt = c_v lap u_e
                    (consolidation.py; only when some material is liquefied)
 
-Rigid bodies (bodies.py; only with [[body]] tables): before 2 their moving particles take the step's mean velocity,
-in 3 they move to their exact position at the step's end, after 9 they take the table's velocity; the viscous force
-on each body is summed in 2 (from the same pair terms), the pressure force in 9 (an antisymmetric pair form).
+Without a Dirichlet row (a closed box full of fluid) the level of the pressure is fixed at a zero mean in 7
+(:func:`_zero_level`). Rigid bodies (bodies.py; only with [[body]] tables): before 2 their moving particles take
+the step's mean velocity, in 3 they move to their exact position at the step's end, after 9 they take the table's
+velocity; the viscous force on each body is summed in 2 (from the same pair terms), the pressure force in 9 (an
+antisymmetric pair form).
 """
 
 from __future__ import annotations
@@ -94,6 +96,20 @@ def displacement2(pos, ref):
             s += dx * dx
         d2[i] = s
     return d2
+
+
+def _zero_level(A, rhs: np.ndarray) -> np.ndarray:
+    """The right-hand side less its share along d = A 1, the row sums (the compressibility diagonal alpha/dt^2, per
+    row), for a pressure equation without a Dirichlet row.
+
+    With no P = 0 row the matrix is the MPS Laplacian (zero row sums) plus the compressibility diagonal, so the
+    constant is an eigenvector and the level of P is decoupled from the rest: d^T P = 1^T rhs. In a closed box the
+    mean of the source (the drift of the mean number density of disordering particles) would otherwise raise the
+    level without bound (to 200 kPa in 2 s of SPHERIC Test 6, 400 times its dynamic pressure). Removing it shifts
+    the solution by a constant, P - c, c = 1^T rhs / 1^T d, so that the d-weighted mean of P is zero; every pressure
+    difference, and so the flow, stays as it was."""
+    d = A @ np.ones(A.shape[0])
+    return rhs - d * (rhs.sum() / d.sum())
 
 
 @dataclass(frozen=True)
@@ -291,6 +307,8 @@ class Stepper:
             s.compressibility, dt, self.pairwise, nr,
         )
         rhs = np.where(dirichlet, 0.0, ppe.scale_source(b[:nr], p.density, self.pairwise))
+        if not dirichlet.any():  # a closed box full of fluid: only the compressibility term sets the level
+            rhs = _zero_level(A, rhs)
         x0 = np.where(dirichlet, 0.0, p.pressure[:nr])
         t = self._tick("assembly", t)
 

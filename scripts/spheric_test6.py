@@ -10,8 +10,11 @@ dimensionless, c_D = -F_x / (0.5 rho U^2 D) with U = 1 m/s (the reference's U; t
 0.999899 U) and D the square's side from the case, against t U / D, and prints
 
 * the mean absolute relative error of the total c_D = c_D,p + c_D,v over t U/D in [1, 8] (WINDOW), at the
-  reference's times within the run, of the force low-passed by a centred moving average over SMOOTH = 0.1 D/U (the
-  step-to-step pressure noise of the particles; the force's own time scale is D/U), and of the raw per-step force;
+  reference's times within the run, of the force low-passed by a centred moving average over SMOOTH = 0.25 D/U,
+  and of the raw per-step force. The per-step force carries the particles' pressure noise (a standard deviation
+  of about the drag itself at D/20); time-averaging the pressure is the classic MPS remedy (Sueyoshi). The width
+  is the widest that leaves the reference itself within 2% (mean absolute) of its own moving average over
+  [1, 8] (0.5 D/U: 2.2%, and 15% at the steep rise near the far wall);
 * the same for the pressure and the viscous parts, and the mean c_D over t U/D in [2, 6] beside the reference's;
 * the pressure noise on the body: the standard deviation of the high-pass part (raw minus the moving average) of
   c_D,p over the window, and of F_x,p in N/m.
@@ -38,7 +41,7 @@ from mps_cli.case import CaseError, load_case  # noqa: E402
 REFERENCE = ROOT / "tests" / "data" / "spheric_test6_moving_square_re100_force.csv"
 U_REF = 1.0  # m/s, the reference's velocity scale
 WINDOW = (1.0, 8.0)  # t U / D of the error
-SMOOTH = 0.1  # D / U, width of the centred moving average (the low-pass)
+SMOOTH = 0.25  # D / U, width of the centred moving average (the low-pass; module docstring)
 STEADY = (2.0, 6.0)  # t U / D of the mean c_D (the plateau between the start and the approach to the far wall)
 FIGURE = ROOT / "docs" / "figures" / "spheric_test6_drag.png"
 

@@ -186,6 +186,13 @@ def test_body_particles_rows_and_the_carved_fluid():
     assert (p.kind[cyl] == WALL).any() and (p.kind[cyl] == DUMMY).any()
     inside = np.hypot(*(p.position[p.kind == FLUID] - [5.0, 1.0]).T) < 0.4
     assert not inside.any()
+    # its rows close up: each row's particles have two neighbours l0 away (no diagonal gap a fluid particle could
+    # slip through; particles.body_positions)
+    from scipy.spatial import cKDTree
+
+    ring = p.position[cyl & (p.kind == WALL)]
+    d, _ = cKDTree(ring).query(ring, k=3)
+    assert d[:, 2].max() == pytest.approx(0.05)
 
 
 def test_without_bodies_the_particles_are_unchanged():
@@ -223,18 +230,23 @@ ARCHIMEDES = {
 }
 
 
-def test_buoyancy_of_a_submerged_box_is_archimedes():
-    """A fixed 0.2 m x 0.12 m box in still water: the pressure force is rho g A upwards (Archimedes), no net x force,
-    no moment.
+@pytest.mark.parametrize("shape", ["box", "cylinder"])
+def test_buoyancy_of_a_submerged_body_is_archimedes(shape):
+    """A fixed 0.2 m x 0.12 m box, or a cylinder of radius 0.08 m (4 l0, on the lattice: its staircase outline), in
+    still water: the pressure force is rho g A upwards (Archimedes), no net x force, no moment.
 
     Tolerance 5%: the still-water pressure of this scheme is 2-3% above hydrostatic (the hydrostatic validation,
     docs/validation/hydrostatic.md), and the force of single steps carries the particle pressure noise (std ~40% of
     it), so the mean over 1.5 s (~800 steps) has a sampling error of a few per cent. The time-mean is taken after the
-    start-up transient (0.5 s). Measured: -3.0% at l0 = 0.02 m and -3.3% at l0 = 0.01 m (the operator's own pair
-    terms, P_j - P^_i with the local minimum, gave -27 N/m instead of +196 N/m there: bodies.py)."""
-    case = parse_case(copy.deepcopy(ARCHIMEDES), "archimedes")
+    start-up transient (0.5 s). Measured: box -3.1% at l0 = 0.02 m (-3.3% for a 0.2 m x 0.1 m box at l0 = 0.01 m,
+    where the operator's own pair terms, P_j - P^_i with the local minimum, gave -27 N/m instead of +196 N/m:
+    bodies.py); cylinder +3.1% (radius 4 l0; +2.0% at radius 6 l0, l0 = 0.01 m)."""
+    raw = copy.deepcopy(ARCHIMEDES)
+    if shape == "cylinder":
+        raw["body"] = [{"name": "box", "shape": "cylinder", "centre": [0.3, 0.2], "radius": 0.08}]
+    case = parse_case(raw, "archimedes")
     fp, fv, moment = _record(case, 0.5)["box"]
-    buoyancy = 1000.0 * 9.81 * 0.2 * 0.12  # rho g A, N/m
+    buoyancy = 1000.0 * 9.81 * (0.2 * 0.12 if shape == "box" else math.pi * 0.08 ** 2)  # rho g A, N/m
     print(f"\nbuoyancy {fp[:, 1].mean():.2f} N/m vs rho g A = {buoyancy:.2f} N/m ({fp[:, 1].mean() / buoyancy - 1:+.2%}); "
           f"x {fp[:, 0].mean():.3f} N/m, per-step std {fp[:, 1].std():.1f} N/m")
     assert fp[:, 1].mean() == pytest.approx(buoyancy, rel=0.05)
@@ -351,3 +363,33 @@ def test_resume_drops_force_rows_past_the_snapshot(coarse_run, tmp_path):
     assert m["completed"]
     assert (half / "forces_square.csv").read_text() == (out / "forces_square.csv").read_text()
     shutil.rmtree(half)
+
+
+# --------------------------------------------------------------------------
+# SPHERIC Test 6, CI-sized
+# --------------------------------------------------------------------------
+def test_spheric_test6_drag_at_d_over_8(tmp_path):
+    """SPHERIC Test 6 (tests/data/spheric_test6_moving_square_re100_force.csv: the finite-difference reference of
+    the SPHERIC benchmark, Colagrossi et al.; its header gives the source) at D/l0 = 8, to t U/D = 8.
+
+    Looser bounds than the 10% target of docs/validation/spheric-test6.md, which is for D/20 and finer: at D/8 the
+    boundary layer (D/sqrt(Re) = D/10) is under one spacing, so the viscous drag is low, and the moving average over
+    0.25 D/U spans only ~13 steps of the particles' pressure noise (std of c_D,p ~2). Bounds: mean |relative error| of
+    the low-passed total c_D over t U/D in [1, 8] <= 30%, its mean over [2, 6] within 10% of the reference's, the
+    viscous part's error <= 25%. Measured (2 threads): 19.7%, +3.3%, 13.7%; a realisation of the noise changes with
+    the thread count (docs/limitations.md), hence the margins."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("spheric_test6", CASES.parent / "scripts" / "spheric_test6.py")
+    s6 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(s6)
+    case = load_case(SPHERIC, ["particles.spacing=0.125", "time.step=0.025"])
+    run_case(case, tmp_path / "run", quiet=True)
+    r = s6.compare(tmp_path / "run")
+    print(f"\nSPHERIC Test 6 at D/8: mean |error| of c_D {r['mare_cd_smoothed']:.1%} (every step {r['mare_cd_raw']:.0%}), "
+          f"viscous {r['mare_cd_v_smoothed']:.1%}; mean c_D over [2, 6] {r['mean_cd_steady']:.3f} (reference "
+          f"{r['mean_cd_steady_reference']:.3f}); pressure noise std c_D,p {r['noise_cd_p_std']:.2f}")
+    assert r["window"][0] == 1.0 and r["window"][1] > 7.8
+    assert r["mare_cd_smoothed"] <= 0.30
+    assert r["mean_cd_steady"] == pytest.approx(r["mean_cd_steady_reference"], rel=0.10)
+    assert r["mare_cd_v_smoothed"] <= 0.25
