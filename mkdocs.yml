@@ -42,6 +42,7 @@ nav:
       - Bingham slump: validation/bingham-slump.md
       - hamada1998: validation/hamada1998.md
       - hamada1998_liquefied: validation/hamada1998-liquefied.md
+      - SPHERIC Test 6 (moving square): validation/spheric-test6.md
   - Performance: performance.md
   - Known limitations: limitations.md
   - Changelog: changelog.md

@@ -39,7 +39,7 @@ of the body's particles, takes that level out (in a closed box the level is set 
 and lies far above the dynamic pressure).
 
 Moment: the z component of sum (x - c_b) x f about the body's current centre c_b, each pair force applied at the
-pair's midpoint (pressure) or at the body particle (viscous); N m per m in 2D. The collision impulses of the step
+pair's midpoint (on the lattice the midpoints of the pairs across a face average to the face); N m per m in 2D. The collision impulses of the step
 are not counted.
 
 Output: ``forces_<name>.csv`` in the run directory, one row per step (:class:`ForceLog`), and the values at each
@@ -141,7 +141,8 @@ def viscous_forces(rows, pos, vel, kind, nu, rho, body, start, index, re, n0, la
             fy = s * (vel[j, 1] - vel[i, 1])
             out[r, b, 0] += fx
             out[r, b, 1] += fy
-            out[r, b, 2] += (pos[j, 0] - centres[b, 0]) * fy - (pos[j, 1] - centres[b, 1]) * fx
+            out[r, b, 2] += (0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]) * fy \
+                - (0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]) * fx
     return out
 
 

@@ -14,6 +14,8 @@
 #                hamada1998_liquefied_*.png / .json / .txt
 #   sweep        the sand-viscosity sweep (scripts/hamada_sweep.sh, five runs) -> sweep_hamada1998_nu.{csv,png}
 #   tradeoff     scripts/liquefied_tradeoff.py over the measured variants -> liquefied_tradeoff.png
+#   spheric      cases/spheric_test6.toml to 8 s (scripts/spheric_test6.py) -> spheric_test6_drag.png,
+#                spheric_test6_table.txt
 # Every image the README and docs/ show, one per line (tests/test_docs.py checks the docs show no other):
 # FIGURE dambreak_front.png
 # FIGURE hamada1998_particles_t1.0.png
@@ -25,12 +27,13 @@
 # FIGURE hamada1998_liquefied_profile.png
 # FIGURE sweep_hamada1998_nu.png
 # FIGURE liquefied_tradeoff.png
+# FIGURE spheric_test6_drag.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}
 PY=${PYTHON:-python}
 RUNS=${1:-runs/figures}
-ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff spheric}
 FIG=docs/figures
 TIMES=$FIG/make_figures_times.txt
 mkdir -p "$RUNS" "$FIG"
@@ -71,8 +74,14 @@ if want tradeoff; then
   "$PY" scripts/liquefied_tradeoff.py --out "$FIG/liquefied_tradeoff.png"
   stamp tradeoff "$t0"
 fi
+if want spheric; then
+  t0=$(date +%s)
+  "$MPS" run cases/spheric_test6.toml --out "$RUNS/spheric_test6" --overwrite -q
+  "$PY" scripts/spheric_test6.py "$RUNS/spheric_test6" --figure "$FIG/spheric_test6_drag.png" | tee "$FIG/spheric_test6_table.txt"
+  stamp spheric "$t0"
+fi
 stamp "all ($ONLY)" "$t_all"
-if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff" ]]; then
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff spheric" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
 fi
 echo "figures in $FIG/ (runs in $RUNS/)"

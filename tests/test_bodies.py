@@ -295,6 +295,7 @@ def test_viscous_force_of_plane_couette_flow(scheme, end_time):
     assert fv_lo == pytest.approx(-expect, rel=0.03)
 
 
+
 # --------------------------------------------------------------------------
 # Outputs: the force file, the HDF5 series, the VTU field, mps postprocess
 # --------------------------------------------------------------------------
