@@ -35,12 +35,12 @@ a flat face is exactly the pressure at the face times its area for a uniform or 
 (d/n0) sum_{r_z > 0} w r_z^2 / r^2 = 1/2); the dummy rows take the pressure of their nearest pressure-row particle
 so that every pair within re counts. A uniform pressure exerts no force on a closed body, but the discrete sum over
 the outline of a moving body among disordered fluid particles does not vanish exactly; P_ref,b, the mean pressure
-of the body's particles, takes that level out (in a closed box the level is set only by the compressibility term
-and lies far above the dynamic pressure).
+of the body's particles, takes that level out (under a free surface the hydrostatic pressure at the body's depth,
+often far above the dynamic pressure; in a closed box the stepper holds the level at a zero mean, _zero_level).
 
 Moment: the z component of sum (x - c_b) x f about the body's current centre c_b, each pair force applied at the
-pair's midpoint (on the lattice the midpoints of the pairs across a face average to the face); N m per m in 2D. The collision impulses of the step
-are not counted.
+pair's midpoint (on the lattice the midpoints of the pairs across a face average to the face); N m per m in 2D. The
+collision impulses of the step are not counted.
 
 Output: ``forces_<name>.csv`` in the run directory, one row per step (:class:`ForceLog`), and the values at each
 snapshot in ``particles.h5`` under ``/bodies/<name>`` (``output/hdf5.py``).
@@ -79,6 +79,16 @@ def near_bodies(kind, body, start, index):
     return out
 
 
+@njit(cache=True, inline="always")
+def _add_pair(out, r, b, fx, fy, pos, i, j, centres):
+    """out[r, b] += the pair force (fx, fy) (N/m) and its z moment about centres[b], applied at the pair's midpoint."""
+    out[r, b, 0] += fx
+    out[r, b, 1] += fy
+    xm = 0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]
+    ym = 0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]
+    out[r, b, 2] += xm * fy - ym * fx
+
+
 @njit(cache=True, parallel=PRANGE)
 def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bodies, mass_scale, p_ref, centres):
     """(len(rows), n_bodies, 3): per fluid particle i = rows[r], the pressure force (N/m in 2D: x, y) and its z moment
@@ -105,10 +115,7 @@ def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bod
             f = mass_scale * dim / n0 * (pressure[i] + pressure[j] - 2.0 * p_ref[b]) * weight(rr, re) / r2
             fx = f * (pos[j, 0] - pos[i, 0])  # 2D (case.py refuses 3D)
             fy = f * (pos[j, 1] - pos[i, 1])
-            out[r, b, 0] += fx
-            out[r, b, 1] += fy
-            out[r, b, 2] += (0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]) * fy \
-                - (0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]) * fx
+            _add_pair(out, r, b, fx, fy, pos, i, j, centres)
     return out
 
 
@@ -139,10 +146,7 @@ def viscous_forces(rows, pos, vel, kind, nu, rho, body, start, index, re, n0, la
             s = -mass * coef * nij * weight(rr, re)
             fx = s * (vel[j, 0] - vel[i, 0])
             fy = s * (vel[j, 1] - vel[i, 1])
-            out[r, b, 0] += fx
-            out[r, b, 1] += fy
-            out[r, b, 2] += (0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]) * fy \
-                - (0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]) * fx
+            _add_pair(out, r, b, fx, fy, pos, i, j, centres)
     return out
 
 
