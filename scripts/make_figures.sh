@@ -14,6 +14,8 @@
 #                hamada1998_liquefied_*.png / .json / .txt
 #   sweep        the sand-viscosity sweep (scripts/hamada_sweep.sh, five runs) -> sweep_hamada1998_nu.{csv,png}
 #   tradeoff     scripts/liquefied_tradeoff.py over the measured variants -> liquefied_tradeoff.png
+#   convergence  hamada1998 at l0 = 0.01, 0.00625, 0.005 m (scripts/convergence.py, the longest part: about an hour
+#                on 2 cores) -> hamada1998_convergence.png, hamada1998_convergence_table.txt
 #   spheric      cases/spheric_test6.toml to 8 s (scripts/spheric_test6.py) -> spheric_test6_drag.png,
 #                spheric_test6_table.txt
 # Every image the README and docs/ show, one per line (tests/test_docs.py checks the docs show no other):
@@ -28,12 +30,13 @@
 # FIGURE sweep_hamada1998_nu.png
 # FIGURE liquefied_tradeoff.png
 # FIGURE spheric_test6_drag.png
+# FIGURE hamada1998_convergence.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}
 PY=${PYTHON:-python}
 RUNS=${1:-runs/figures}
-ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff spheric}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff convergence spheric}
 FIG=docs/figures
 TIMES=$FIG/make_figures_times.txt
 mkdir -p "$RUNS" "$FIG"
@@ -64,7 +67,7 @@ fi
 if want sweep; then
   t0=$(date +%s)
   rm -rf "$RUNS/sweep_hamada1998_nu"
-  PYTHON=$PY sh scripts/hamada_sweep.sh -j 2 -o "$RUNS/sweep_hamada1998_nu" | tee "$FIG/sweep_hamada1998_nu.md"
+  PYTHON=$PY sh scripts/hamada_sweep.sh -j 2 -o "$RUNS/sweep_hamada1998_nu" | tee "$FIG/sweep_hamada1998_nu_table.txt"
   cp "$RUNS/sweep_hamada1998_nu/summary/compare.csv" "$FIG/sweep_hamada1998_nu.csv"
   cp "$RUNS/sweep_hamada1998_nu/summary/compare_lateral.png" "$FIG/sweep_hamada1998_nu.png"
   stamp sweep "$t0"
@@ -74,6 +77,13 @@ if want tradeoff; then
   "$PY" scripts/liquefied_tradeoff.py --out "$FIG/liquefied_tradeoff.png"
   stamp tradeoff "$t0"
 fi
+if want convergence; then
+  t0=$(date +%s)
+  "$PY" scripts/convergence.py cases/hamada1998.toml --spacings 0.01 0.00625 0.005 -j 2 -o "$RUNS/convergence"
+  cp "$RUNS/convergence/convergence.png" "$FIG/hamada1998_convergence.png"
+  cp "$RUNS/convergence/convergence.md" "$FIG/hamada1998_convergence_table.txt"
+  stamp convergence "$t0"
+fi
 if want spheric; then
   t0=$(date +%s)
   "$MPS" run cases/spheric_test6.toml --out "$RUNS/spheric_test6" --overwrite -q
@@ -81,7 +91,7 @@ if want spheric; then
   stamp spheric "$t0"
 fi
 stamp "all ($ONLY)" "$t_all"
-if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff spheric" ]]; then
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff convergence spheric" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
 fi
 echo "figures in $FIG/ (runs in $RUNS/)"
