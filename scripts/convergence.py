@@ -75,8 +75,10 @@ def measure(run_dir: Path, times: list[float] | None):
         raise PostprocessError(f"{run_dir}: the case has no [postprocess] material / boundary_a (lateral measures)")
     ts = times or [float(t) for t in run.case.postprocess.get("times", [])] or [float(run.times[-1])]
     idx = [run.index_at(t) for t in ts]
-    res = lt.analyse(run, cfg, idx)
-    every = lt.analyse(run, cfg, list(range(len(run.times))))  # disp_a against time
+    every = lt.analyse(run, cfg, list(range(len(run.times))))  # every snapshot (disp_a against time)
+    res = {**every, "metrics": [every["metrics"][i] for i in idx],  # the same numbers at the asked times
+           "displacement": [every["displacement"][i] for i in idx],
+           "profile": [every["profile"][0]] + [every["profile"][i + 1] for i in idx]}
     return run, cfg, ts, res, every
 
 
