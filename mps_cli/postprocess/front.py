@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from ..case import DEFAULT_REST_WINDOW, flow_direction
-from .rundir import PostprocessError
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -123,10 +122,8 @@ def generic_curves(run, material: str | None = None, direction: float | None = N
         um = (u[m] ** 2).sum(axis=1)
         vmat.append(float(np.sqrt(um.max())) if um.size else 0.0)
         v99.append(float(np.sqrt(np.percentile(um, 99.0))) if um.size else 0.0)
-    if window is None:
+    if window is None:  # the case's, checked (> 0 s) by the schema when the case was read
         window = pp.get("rest_window", REST_WINDOW)
-        if isinstance(window, bool) or not isinstance(window, (int, float)) or not window > 0:
-            raise PostprocessError(f"{run.path / 'case.toml'}: postprocess.rest_window must be a time > 0 s, got {window!r}")
     window = float(window)
     rmax, r99, _ = window_rates(run.times, run.position, mask & fluid, run.frozen, window)
     out = {"time": run.times.copy(), "front": np.array(front), "column_height": np.array(height),

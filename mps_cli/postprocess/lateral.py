@@ -30,7 +30,7 @@ import numpy as np
 
 from . import surface as sf
 from ..case import flow_direction
-from .rundir import PostprocessError, Run
+from .rundir import Run
 
 QUANTITIES = {  # name: (paper_mps base, experiment key, unit)
     "disp_a": ("displacement_at_boundary_a", "displacement_at_boundary_a", "m"),
@@ -85,8 +85,6 @@ def lateral_config(run: Run) -> LateralConfig | None:
     aw = tuple(float(v) for v in pp.get("a_window", sf.A_WINDOW))
     sw = tuple(float(v) for v in pp.get("slope_window", sf.SLOPE_WINDOW))
     pw = tuple(float(v) for v in pp.get("plateau_window", (sf.PLATEAU_START, extent - sf.PLATEAU_END_MARGIN)))
-    if len(sw) != 2 or len(pw) != 2 or sw[1] <= sw[0] or pw[1] <= pw[0]:
-        raise PostprocessError(f"{run.path / 'case.toml'}: postprocess.slope_window / plateau_window must be [d0, d1] with d1 > d0")
     run.material_mask(pp["material"])  # checks the material exists
     return LateralConfig(str(pp["material"]), xa, up, fd, sw, pw, aw, float(pp.get("profile_bin", sf.PROFILE_BIN)))
 
