@@ -59,8 +59,15 @@ from .case import Case
 from .jit import PRANGE
 from .operators import DUMMY, FLUID, distance2, pair_viscosity, weight
 
-CSV_COLUMNS = ("t", "fx_p", "fy_p", "fx_v", "fy_v", "moment", "x", "y", "u", "v")
-CSV_UNITS = "s, N/m (forces per metre), N m/m (moment about the current centre), m (centre), m/s (velocity)"
+CSV_COLUMNS = ("t", "fx_p", "fy_p", "fx_v", "fy_v", "moment", "x", "y", "u", "v")  # 2D
+CSV_COLUMNS_3D = ("t", "fx_p", "fy_p", "fz_p", "fx_v", "fy_v", "fz_v", "mx", "my", "mz", "x", "y", "z", "u", "v", "w")
+CSV_UNITS = ("s, N/m in 2D and N in 3D (forces), N m/m in 2D and N m in 3D (moment about the current centre), "
+             "m (centre), m/s (velocity)")
+
+
+def csv_columns(dim: int) -> tuple[str, ...]:
+    """The columns of forces_<name>.csv in `dim` dimensions."""
+    return CSV_COLUMNS if dim == 2 else CSV_COLUMNS_3D
 
 
 # --------------------------------------------------------------------------- kernels
@@ -80,19 +87,30 @@ def near_bodies(kind, body, start, index):
 
 
 @njit(cache=True, inline="always")
-def _add_pair(out, r, b, fx, fy, pos, i, j, centres):
-    """out[r, b] += the pair force (fx, fy) (N/m) and its z moment about centres[b], applied at the pair's midpoint."""
-    out[r, b, 0] += fx
-    out[r, b, 1] += fy
+def _add_pair(out, r, b, s, pos, vec, i, j, centres):
+    """out[r, b, :3] += the pair force f = s vec[j] - s vec[i] (N/m in 2D, N in 3D; z = 0 in 2D) and out[r, b, 3:]
+    its moment (x - c) x f about centres[b], applied at the pair's midpoint x (one code path: in 2D only the z
+    moment is non-zero)."""
+    fx = s * (vec[j, 0] - vec[i, 0])
+    fy = s * (vec[j, 1] - vec[i, 1])
     xm = 0.5 * (pos[i, 0] + pos[j, 0]) - centres[b, 0]
     ym = 0.5 * (pos[i, 1] + pos[j, 1]) - centres[b, 1]
-    out[r, b, 2] += xm * fy - ym * fx
+    fz = zm = 0.0
+    if pos.shape[1] == 3:
+        fz = s * (vec[j, 2] - vec[i, 2])
+        zm = 0.5 * (pos[i, 2] + pos[j, 2]) - centres[b, 2]
+    out[r, b, 0] += fx
+    out[r, b, 1] += fy
+    out[r, b, 2] += fz
+    out[r, b, 3] += ym * fz - zm * fy
+    out[r, b, 4] += zm * fx - xm * fz
+    out[r, b, 5] += xm * fy - ym * fx
 
 
 @njit(cache=True, parallel=PRANGE)
 def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bodies, mass_scale, p_ref, centres):
-    """(len(rows), n_bodies, 3): per fluid particle i = rows[r], the pressure force (N/m in 2D: x, y) and its z moment
-    (about `centres`, (n_bodies, dim) m) on each body, from the antisymmetric pair form (module docstring)
+    """(len(rows), n_bodies, 6): per fluid particle i = rows[r], the pressure force (x, y, z; N/m in 2D, N in 3D) and
+    its moment (x, y, z components, about `centres`, (n_bodies, dim) m) on each body, from the antisymmetric pair form (module docstring)
 
         f_ij = l0^d (d/n0) (P_i + P_j - 2 P_ref,b) w_ij r_ij / |r_ij|^2,   j in body b,
 
@@ -100,7 +118,7 @@ def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bod
     into the dummy rows (:class:`Bodies`); `p_ref` (n_bodies,) Pa, `mass_scale` = l0^d (m^d)."""
     m = rows.shape[0]
     dim = pos.shape[1]
-    out = np.zeros((m, n_bodies, 3))
+    out = np.zeros((m, n_bodies, 6))
     for r in prange(m):
         i = rows[r]
         for q in range(start[i], start[i + 1]):
@@ -113,23 +131,21 @@ def pressure_forces(rows, pos, pressure, kind, body, start, index, re, n0, n_bod
             if rr >= re or r2 == 0.0:
                 continue
             f = mass_scale * dim / n0 * (pressure[i] + pressure[j] - 2.0 * p_ref[b]) * weight(rr, re) / r2
-            fx = f * (pos[j, 0] - pos[i, 0])  # 2D (case.py refuses 3D)
-            fy = f * (pos[j, 1] - pos[i, 1])
-            _add_pair(out, r, b, fx, fy, pos, i, j, centres)
+            _add_pair(out, r, b, f, pos, pos, i, j, centres)
     return out
 
 
 @njit(cache=True, parallel=PRANGE)
 def viscous_forces(rows, pos, vel, kind, nu, rho, body, start, index, re, n0, lam, mode, implicit, n_bodies,
                    mass_scale, centres):
-    """(len(rows), n_bodies, 3): per fluid particle i = rows[r], the force (x, y) and z moment on each body from
+    """(len(rows), n_bodies, 6): per fluid particle i = rows[r], the force and moment (as pressure_forces) on each body from
     -m_i times its pair terms of the viscous acceleration (module docstring): nu_ij = nu_i for a wall partner
     (``operators.viscous_acceleration``), or with `implicit` the pair viscosity of a wall with a viscosity of its own
     (``viscous.py``); `vel` the velocities the step's viscous term used (the solved u* when implicit)."""
     m = rows.shape[0]
     dim = pos.shape[1]
     coef = 2.0 * dim / (n0 * lam)
-    out = np.zeros((m, n_bodies, 3))
+    out = np.zeros((m, n_bodies, 6))
     for r in prange(m):
         i = rows[r]
         mass = rho[i] * mass_scale
@@ -144,9 +160,7 @@ def viscous_forces(rows, pos, vel, kind, nu, rho, body, start, index, re, n0, la
                 continue
             nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode) if implicit and nu[j] > 0.0 else nu[i]
             s = -mass * coef * nij * weight(rr, re)
-            fx = s * (vel[j, 0] - vel[i, 0])
-            fy = s * (vel[j, 1] - vel[i, 1])
-            _add_pair(out, r, b, fx, fy, pos, i, j, centres)
+            _add_pair(out, r, b, s, pos, vel, i, j, centres)
     return out
 
 
@@ -174,8 +188,9 @@ class Bodies:
         n = len(self.defs)
         self.force_pressure = np.zeros((n, self.dim))  # N/m in 2D, of the last step
         self.force_viscous = np.zeros((n, self.dim))
-        self.moment = np.zeros(n)  # N m/m about the current centre, pressure + viscous
-        self._moment_viscous = np.zeros(n)
+        # about the current centre, pressure + viscous: (n,) z moment N m/m in 2D, (n, 3) N m in 3D
+        self.moment = np.zeros(n) if self.dim == 2 else np.zeros((n, 3))
+        self._moment_viscous = self.moment.copy()
         self._d_new = None
         self.counts = np.bincount(self.of, minlength=n).astype(np.float64)
         self.dummy_of, self.dummy_src, self.dummy_share = _nearest_pressure_rows(self.index, self.of, particles.kind,
@@ -224,7 +239,7 @@ class Bodies:
                              implicit, len(self.defs), self.mass_scale, self.centres(self._t))
         tot = out.sum(axis=0)
         self.force_viscous = tot[:, : self.dim].copy()
-        self._moment_viscous = tot[:, 2].copy()
+        self._moment_viscous = self._moment(tot)
 
     def pressure_force(self, pos, pressure, kind, start, index, re, n0) -> None:
         """The step's pressure force and its moment on each body (module docstring), at x* (centres at t_new)."""
@@ -237,13 +252,18 @@ class Bodies:
                               p_ref, self.centres(self._t_new))
         tot = out.sum(axis=0)
         self.force_pressure = tot[:, : self.dim].copy()
-        self.moment = tot[:, 2] + self._moment_viscous
+        self.moment = self._moment(tot) + self._moment_viscous
+
+    def _moment(self, tot: np.ndarray) -> np.ndarray:
+        """The moment columns of the kernels' totals: (n_bodies,) the z moment in 2D, (n_bodies, 3) in 3D."""
+        return tot[:, 5].copy() if self.dim == 2 else tot[:, 3:6].copy()
 
     def state(self, t: float) -> dict:
         """{name: {field: value}} at time t (s), the last step's forces: what the snapshots and the force file keep."""
         c, v = self.centres(t), self.velocity(t)
         return {name: {"force_pressure": self.force_pressure[k].copy(), "force_viscous": self.force_viscous[k].copy(),
-                       "moment": float(self.moment[k]), "centre": c[k], "velocity": v[k]}
+                       "moment": self.moment[k].copy() if self.dim == 3 else float(self.moment[k]), "centre": c[k],
+                       "velocity": v[k]}
                 for k, name in enumerate(self.names)}
 
 
@@ -283,14 +303,15 @@ class ForceLog:
     written with 17 significant digits (it reads back to the same float), the rest with 12.
     """
 
-    def __init__(self, run_dir: Path, names: list[str], resume_time: float | None = None):
+    def __init__(self, run_dir: Path, names: list[str], dim: int, resume_time: float | None = None):
         self.paths = [force_file(run_dir, n) for n in names]
+        self.columns = csv_columns(dim)
         self.files = []
         for path in self.paths:
             if resume_time is None or not path.is_file():
-                path.write_text(",".join(CSV_COLUMNS) + "\n")
+                path.write_text(",".join(self.columns) + "\n")
             else:
-                path.write_text("".join(_rows_until(path, resume_time)))
+                path.write_text("".join(_rows_until(path, resume_time, self.columns)))
             self.files.append(open(path, "a"))
 
     def append(self, t: float, bodies: Bodies) -> None:
@@ -298,7 +319,7 @@ class ForceLog:
         st = bodies.state(t)
         for fh, name in zip(self.files, bodies.names):
             s = st[name]
-            vals = [*s["force_pressure"][:2], *s["force_viscous"][:2], s["moment"], *s["centre"][:2], *s["velocity"][:2]]
+            vals = [*s["force_pressure"], *s["force_viscous"], *np.atleast_1d(s["moment"]), *s["centre"], *s["velocity"]]
             fh.write(f"{t:.17g}," + ",".join(f"{float(v):.12g}" for v in vals) + "\n")
 
     def flush(self) -> None:
@@ -310,13 +331,13 @@ class ForceLog:
             fh.close()
 
 
-def _rows_until(path: Path, t_last: float) -> list[str]:
+def _rows_until(path: Path, t_last: float, columns: tuple[str, ...]) -> list[str]:
     """The header and the complete rows of a force file with t <= t_last (s)."""
     lines = path.read_text().splitlines(keepends=True)
-    keep = [",".join(CSV_COLUMNS) + "\n"]
+    keep = [",".join(columns) + "\n"]
     for line in lines[1:]:
         parts = line.rstrip("\n").split(",")
-        if not line.endswith("\n") or len(parts) != len(CSV_COLUMNS):
+        if not line.endswith("\n") or len(parts) != len(columns):
             break
         try:
             t = float(parts[0])
@@ -331,16 +352,19 @@ def _rows_until(path: Path, t_last: float) -> list[str]:
 def read_forces(path: Path) -> dict[str, np.ndarray]:
     """A force file as {column: (rows,) array}; a row cut off mid-line (a killed run) is left out."""
     text = Path(path).read_text().splitlines()
-    if not text or text[0].split(",") != list(CSV_COLUMNS):
-        raise ValueError(f"{path}: not a force file (expected the header {','.join(CSV_COLUMNS)})")
+    head = text[0].split(",") if text else []
+    cols = next((c for c in (CSV_COLUMNS, CSV_COLUMNS_3D) if head == list(c)), None)
+    if cols is None:
+        raise ValueError(f"{path}: not a force file (expected the header {','.join(CSV_COLUMNS)} in 2D, "
+                         f"{','.join(CSV_COLUMNS_3D)} in 3D)")
     rows = []
     for line in text[1:]:
         parts = line.split(",")
-        if len(parts) != len(CSV_COLUMNS):
+        if len(parts) != len(cols):
             continue
         try:
             rows.append([float(x) for x in parts])
         except ValueError:
             continue
-    arr = np.array(rows, dtype=np.float64).reshape(-1, len(CSV_COLUMNS))
-    return {c: arr[:, k] for k, c in enumerate(CSV_COLUMNS)}
+    arr = np.array(rows, dtype=np.float64).reshape(-1, len(cols))
+    return {c: arr[:, k] for k, c in enumerate(cols)}

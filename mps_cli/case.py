@@ -104,6 +104,20 @@ class Tank:
 
 
 @dataclass(frozen=True)
+class Probe:
+    """``[[probe]]``: a point where the run samples a quantity every step into probes.csv (mps_cli/probes.py).
+
+    kind ``height``: the depth of fluid (m) above `position` (its vertical coordinate the base elevation) in a
+    vertical column of horizontal radius `radius` m; kind ``pressure``: the pressure (Pa) around `position`
+    within `radius` m."""
+
+    name: str
+    kind: str  # "height" | "pressure"
+    position: tuple[float, ...]  # m
+    radius: float  # m, resolved from the default
+
+
+@dataclass(frozen=True)
 class Body:
     """``[[body]]``: a rigid body in the flow, its outline filled inward with `wall_rows` rows of wall particles.
 
@@ -243,6 +257,7 @@ class Case:
     solver: SolverConfig
     output: OutputConfig
     bodies: tuple[Body, ...] = ()  # [[body]] tables, in file order (mps_cli/bodies.py)
+    probes: tuple[Probe, ...] = ()  # [[probe]] tables, in file order (mps_cli/probes.py)
     reference: dict = field(default_factory=dict, compare=False)  # checked published values (REFERENCE_KEYS)
     postprocess: dict = field(default_factory=dict, compare=False)  # checked keys given (POSTPROCESS_KEYS)
     source: str = field(default="", compare=False)  # file the case came from
@@ -312,7 +327,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "name": Key("str", REQUIRED, rule("a file name: letters, digits, '_', '-', '.'", lambda v: None if
                     _NAME.fullmatch(v) else "must be a file name (letters, digits, '_', '-', '.'; it names the run "
                     "directory)"), doc="name of the case; the default run directory is runs/<name>/"),
-        "dimension": Key("int", 2, rule("2 (3 is not implemented yet)", lambda v: None if v in (2, 3) else
+        "dimension": Key("int", 2, rule("2 or 3", lambda v: None if v in (2, 3) else
                          "must be 2 or 3"), doc="number of space dimensions; vectors have this many numbers"),
         "description": Key("str", "", doc="free text, printed by mps info and kept in the run's case.toml"),
     },
@@ -480,6 +495,21 @@ BODY_KEYS = {
                            doc="velocity [vx, vy] at each motion_time"),
 }
 BODY_SHAPE_KEYS = {"box": ("min", "max"), "cylinder": ("centre", "radius")}
+# [[probe]]: points sampled every step into probes.csv (mps_cli/probes.py)
+PROBE_KINDS = ("height", "pressure")
+PROBE_HEIGHT_RADIUS = 2.0  # l0: the default column radius of a height probe
+PROBE_KEYS = {
+    "name": Key("str", REQUIRED, rule("unique; letters, digits, '_', '-', '.'", lambda v: None if _NAME.fullmatch(v)
+                else "must be letters, digits, '_', '-', '.' (it names a column of probes.csv)"),
+                doc="name of the probe: its column in probes.csv"),
+    "kind": Key("choice", REQUIRED, choices=PROBE_KINDS,
+                doc="height: depth of fluid above the point (m); pressure: pressure around the point (Pa)"),
+    "position": Key("vector", REQUIRED, unit="m", doc="the point, inside the tank; for a height probe its vertical "
+                    "coordinate is the base the depth is measured from"),
+    "radius": Key("float", None, positive, unit="m",
+                  default_doc="2 particles.spacing (height), re_number_density x particles.spacing (pressure)",
+                  doc="height: horizontal radius of the column; pressure: radius of the neighbourhood averaged"),
+}
 BODY_MOTION_KEYS = ("motion_time", "motion_velocity")
 
 
@@ -552,7 +582,7 @@ PAPER_MPS_KEYS = {
 _AT_TIME = re.compile(r"(?P<q>[a-z_]+?)_at_(?P<t>[0-9]+(?:\.[0-9]*)?)s")
 
 SCHEMA_TABLES = ("postprocess", "reference")
-TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid", "body") + SCHEMA_TABLES
+TOP_LEVEL = tuple(SCHEMA) + ("materials", "fluid", "body", "probe") + SCHEMA_TABLES
 
 
 # --------------------------------------------------------------------------
@@ -656,8 +686,6 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     if "case" not in raw:
         ctx.fail("case", "missing required table [case]")
     dim = _table(ctx, "case", raw["case"], SCHEMA["case"], 2)["dimension"]
-    if dim == 3:
-        ctx.fail("case.dimension", "3D is not implemented yet; allowed: 2")
     t = {name: _table(ctx, name, raw.get(name), keys, dim) for name, keys in SCHEMA.items()}
 
     # materials
@@ -721,6 +749,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     warnings: list[str] = []
     bodies = _bodies(ctx, raw.get("body"), dim, t["particles"]["spacing"], tank, blocks, sv["re_number_density"],
                      tm["end_time"], warnings)
+    probes = _probes(ctx, raw.get("probe"), dim, t["particles"]["spacing"], tank, sv["re_number_density"])
     postprocess = _postprocess(ctx, raw.get("postprocess"), names, tank, tm["end_time"], dim, warnings)
     reference = _reference(ctx, raw.get("reference"), dim)
 
@@ -737,6 +766,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         solver=SolverConfig(**sv),
         output=OutputConfig(**t["output"]),
         bodies=bodies,
+        probes=probes,
         reference=reference,
         postprocess=postprocess,
         source=source,
@@ -967,6 +997,8 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
             if thin:
                 ctx.fail(f"{path}.max", f"{_fmt_vec(b['max'])} m: the box is {b['max'][thin[0]] - b['min'][thin[0]]:g} m "
                          f"thick in {'xyz'[thin[0]]}; allowed: larger than min by at least particles.spacing = {l0:g} m")
+        elif dim == 3:
+            ctx.fail(f"{path}.shape", "\"cylinder\" is a circle of the 2D plane; allowed in 3D: \"box\"")
         elif b["radius"] < MIN_CYLINDER_RADIUS * l0 - eps:
             ctx.fail(f"{path}.radius", f"{b['radius']:g} m is below {MIN_CYLINDER_RADIUS:g} particles.spacing = "
                      f"{MIN_CYLINDER_RADIUS * l0:g} m; allowed: >= {MIN_CYLINDER_RADIUS * l0:g} m")
@@ -984,7 +1016,7 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
         for j, o in enumerate(out):
             if _outlines_overlap(body, o, eps):
                 ctx.fail(path, f"overlaps body[{j}] ({o.name!r}) at t = 0; bodies must not overlap (they may touch)")
-        if not _on_lattice(body, tank.min, l0):
+        if not _on_lattice(body, tank.min, l0) and any(_gap(blk, body) < re_n * l0 for blk in blocks):
             warnings.append(f"{ctx.source}: {path}: the outline is not on the cell faces of the l0 lattice from "
                             "tank.min (a cylinder: its centre not on a lattice node); its particles and the fluid's "
                             "may start closer than l0")
@@ -994,6 +1026,33 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
             if _box_inside(blk.min, blk.max, body, eps):
                 ctx.fail(f"fluid[{k}]", f"lies wholly inside body[{j}] ({body.name!r}), so it would hold no particles "
                          "(fluid inside a body's outline is not created)")
+    return tuple(out)
+
+
+def _probes(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, re_n: float) -> tuple[Probe, ...]:
+    """The [[probe]] tables: names unique, points inside the tank (its walls' inner faces included)."""
+    if raw is None:
+        return ()
+    if not isinstance(raw, list) or not raw or not all(isinstance(p, dict) for p in raw):
+        ctx.fail("probe", "expected one or more [[probe]] tables (an array of tables)")
+    eps = 1e-6 * l0
+    out: list[Probe] = []
+    for i, praw in enumerate(raw):
+        path = f"probe[{i}]"
+        p = _table(ctx, path, praw, PROBE_KEYS, dim)
+        for j, o in enumerate(out):
+            if o.name == p["name"]:
+                ctx.fail(f"{path}.name", f"{p['name']!r} is already the name of probe[{j}]; probe names must be unique")
+        if p["name"] == "t":
+            ctx.fail(f"{path}.name", "'t' names the time column of probes.csv; allowed: any other name")
+        outside = [d for d in range(dim) if not tank.min[d] - eps <= p["position"][d] <= tank.max[d] + eps]
+        if outside:
+            d = outside[0]
+            ctx.fail(f"{path}.position", f"{_fmt_vec(p['position'])} m: {'xyz'[d]} = {p['position'][d]:g} m is outside "
+                     f"the tank; allowed: {tank.min[d]:g} to {tank.max[d]:g} m")
+        if p["radius"] is None:
+            p["radius"] = (PROBE_HEIGHT_RADIUS if p["kind"] == "height" else re_n) * l0
+        out.append(Probe(**p))
     return tuple(out)
 
 
@@ -1066,6 +1125,14 @@ def _box_inside(lo, hi, body: Body, eps: float) -> bool:
         return all(a >= b0 - eps and c <= b1 + eps for a, c, b0, b1 in zip(lo, hi, body.min, body.max))
     far = [max(abs(a - x), abs(c - x)) for a, c, x in zip(lo, hi, body.centre)]
     return math.hypot(*far) <= body.radius + eps
+
+
+def _gap(blk, body: Body) -> float:
+    """Distance (m) between a fluid block and a body's outline at t = 0 (0 where they touch or overlap)."""
+    if body.shape == "box":
+        return math.sqrt(sum(max(0.0, b0 - c, a - b1) ** 2 for a, c, b0, b1 in zip(blk.min, blk.max, body.min, body.max)))
+    near = [min(max(x, a), c) for x, a, c in zip(body.centre, blk.min, blk.max)]
+    return max(0.0, math.dist(near, body.centre) - body.radius)
 
 
 def _on_lattice(body: Body, origin, l0: float) -> bool:
@@ -1202,6 +1269,9 @@ def case_to_dict(case: Case) -> dict:
     }
     if case.bodies:
         d["body"] = [_body_dict(b) for b in case.bodies]
+    if case.probes:
+        d["probe"] = [{"name": p.name, "kind": p.kind, "position": list(p.position), "radius": p.radius}
+                      for p in case.probes]
     if case.reference:
         d["reference"] = case.reference
     if case.postprocess:

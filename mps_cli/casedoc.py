@@ -45,13 +45,19 @@ TABLES = [  # (heading, table name in the file, keys, note)
     ("[tank]", "tank", c.SCHEMA["tank"], "`min` and `max` are required."),
     ("[[body]]", "body[i]", c.BODY_KEYS,
      "Zero or more rigid bodies in the flow (`mps_cli/bodies.py`): a box (`min`, `max`) or a cylinder (`centre`, "
-     "`radius` >= 2 `particles.spacing`; a circle in 2D) filled inwards with `wall_rows` rows of wall particles; the "
+     "`radius` >= 2 `particles.spacing`; a circle, 2D only) filled inwards with `wall_rows` rows of wall particles; the "
      "keys of the other shape are refused. Fluid particles inside the outline are not created, so a body may sit "
      "in a fluid block (a block wholly inside a body is refused). A body lies inside the tank over its whole "
      "motion and does not overlap another body at t = 0 (they may touch). A `prescribed` motion needs "
      "`motion_time` and `motion_velocity` (refused for a `fixed` body), one velocity per time, covering "
      "[0, `time.end_time`]; the velocity is interpolated linearly and the position is its exact integral. The "
-     "force on each body goes to `forces_<name>.csv` in the run directory."),
+     "force on each body goes to `forces_<name>.csv` in the run directory (N/m in 2D, N in 3D)."),
+    ("[[probe]]", "probe[i]", c.PROBE_KEYS,
+     "Zero or more points where the run samples the water height or the pressure after every step, into "
+     "`probes.csv` in the run directory (`mps_cli/probes.py`; the gauges and sensors of an experiment). A height "
+     "probe reads the depth of fluid above its point in a vertical column (volume per plan area, smoothly weighted "
+     "over `radius`); a pressure probe the first-order (moving least squares) fit of the fluid and wall pressures "
+     "within `radius` at its point, 0 when dry. Names are unique and not `t` (the time column)."),
     ("[time]", "time", c.SCHEMA["time"], ""),
     ("[solver]", "solver", c.SCHEMA["solver"], ""),
     ("[output]", "output", c.SCHEMA["output"], ""),

@@ -8,6 +8,7 @@
       particles.h5   the canonical output (see output/hdf5.py); every snapshot is a checkpoint
       vtu/           <case>_NNNNNN.vtu per snapshot + <case>.pvd for ParaView
       forces_<name>.csv  with rigid bodies: the force on each body, one row per step (bodies.py)
+      probes.csv         with [[probe]] tables: each probe's height or pressure, one row per step (probes.py)
 
 A run ends in one of three ways, recorded in run.json ``status``:
 ``completed``; ``failed`` (a guard stopped it: a last snapshot marked
@@ -39,6 +40,7 @@ from . import __version__
 from .case import Case, CaseError, apply_overrides, case_to_dict, load_raw, parse_case
 from . import rheology
 from .bodies import ForceLog
+from .probes import ProbeLog
 from .consolidation import pore_pressure_ratio
 from .output.hdf5 import HDF5Writer, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
@@ -152,19 +154,26 @@ def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False
                     attrs={"case": case.name, "dimension": case.dimension, "spacing": case.spacing},
                     effective_viscosity=rheology.active(case), bodies=case.bodies)
     vtu = VTUSeries(out / "vtu", case.name) if case.output.vtu else None
-    forces = ForceLog(out, [b.name for b in case.bodies]) if case.bodies else None
-    return _execute(case, out, p, manifest, h5, vtu, quiet, log, forces=forces)
+    forces = ForceLog(out, [b.name for b in case.bodies], case.dimension) if case.bodies else None
+    probes = ProbeLog(out, case) if case.probes else None
+    return _execute(case, out, p, manifest, h5, vtu, quiet, log, forces=forces, probes=probes)
 
 
 def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Writer, vtu: VTUSeries | None,
-             quiet: bool, log, restore: dict | None = None, forces: ForceLog | None = None) -> dict:
+             quiet: bool, log, restore: dict | None = None, forces: ForceLog | None = None,
+             probes: ProbeLog | None = None) -> dict:
     """The time loop with its output, guards and stop handling, shared by a new and a resumed run."""
     static = {"material": p.material, "kind": p.kind}
     timers_out = {"output": 0.0}
     holder: dict = {}
 
-    def on_step(sim: Simulation):  # rigid bodies: a row per step in each forces_<name>.csv
-        forces.append(sim.t, sim.stepper.bodies)
+    logs = [x for x in (forces, probes) if x is not None]
+
+    def on_step(sim: Simulation):  # a row per step in each forces_<name>.csv and in probes.csv
+        if forces is not None:
+            forces.append(sim.t, sim.stepper.bodies)
+        if probes is not None:
+            probes.append(sim.t, sim.p)
 
     def on_output(parts: Particles, t: float, step: int, status: str = "ok"):
         t0 = time.perf_counter()
@@ -172,8 +181,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
         idx = h5.count
         bodies = sim.stepper.bodies
         h5.write(parts, t, step, status, sim.checkpoint_state(), None if bodies is None else bodies.state(t))
-        if forces is not None:
-            forces.flush()
+        for x in logs:
+            x.flush()
         if vtu is not None:
             fields = {
                 "velocity": parts.velocity, "pressure": parts.pressure, "number_density": parts.number_density,
@@ -197,10 +206,12 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
     step_start = 0 if restore is None else int(restore["step"])
     progress = Progress(case.time.end_time, quiet=quiet, start_time=t_start, start_step=step_start)
     sim = Simulation(case, p, on_output=on_output, progress=progress, log=log or _stderr_log(progress),
-                     on_step=on_step if forces is not None else None)
+                     on_step=on_step if logs else None)
     holder["sim"] = sim
     if restore is not None:
         sim.restore(restore)
+    elif probes is not None:  # the initial state (pressure not yet solved: 0)
+        probes.append(0.0, p)
     wall0 = time.perf_counter()
     failure = interrupted = None
     old_handlers = _install_stop_handlers(sim)
@@ -222,8 +233,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
     finally:
         for sig, h in old_handlers.items():
             signal.signal(sig, h)
-        if forces is not None:
-            forces.close()
+        for x in logs:
+            x.close()
 
     prior = manifest.data
     wall = time.perf_counter() - wall0
@@ -406,7 +417,8 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
     (run_dir / "case.toml").write_text(tomli_w.dumps(case_to_dict(case)))
     h5 = HDF5Writer(h5_path, p, case.material_names, case.output.hdf5_compression, append=True,
                     effective_viscosity=rheology.active(case), bodies=case.bodies)
-    forces = ForceLog(run_dir, [b.name for b in case.bodies], resume_time=t_last) if case.bodies else None
+    forces = ForceLog(run_dir, [b.name for b in case.bodies], case.dimension, resume_time=t_last) if case.bodies else None
+    probes = ProbeLog(run_dir, case, resume_time=t_last) if case.probes else None
     vtu = None
     if case.output.vtu:
         from .output.hdf5 import read_snapshots
@@ -424,4 +436,4 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
                 snapshots=h5.count, steps=int(attrs["step"]), simulated_time=t_last, resumes=resumes)
     data.pop("interrupted", None)
     manifest = Manifest(run_dir / "run.json", data)
-    return _execute(case, run_dir, p, manifest, h5, vtu, quiet, log, restore=state, forces=forces)
+    return _execute(case, run_dir, p, manifest, h5, vtu, quiet, log, restore=state, forces=forces, probes=probes)

@@ -35,7 +35,7 @@ With rigid bodies ([[body]], bodies.py) also::
         step              (S,) int64
         force_pressure    (S, dim) N/m force of the fluid on the body in the snapshot's last step, pressure part
         force_viscous     (S, dim) N/m viscous part (per metre in 2D; zero at t = 0)
-        moment            (S,) N m/m   about the current centre, pressure + viscous
+        moment            (S,) N m/m   about the current centre, pressure + viscous ((S, 3) N m in 3D)
         centre            (S, dim) m   the body's centre
         velocity          (S, dim) m/s the body's velocity
 
@@ -147,6 +147,8 @@ def _body_groups(f, particles: Particles, bodies) -> None:
         bg.create_dataset("particles", data=np.flatnonzero(particles.body == k).astype(np.int64))
         for key in BODY_SERIES:
             width = (dim,) if key in ("force_pressure", "force_viscous", "centre", "velocity") else ()
+            if key == "moment" and dim == 3:
+                width = (3,)
             dtype = np.int64 if key == "step" else np.float64
             bg.create_dataset(key, shape=(0, *width), maxshape=(None, *width), dtype=dtype, chunks=(64, *width))
 

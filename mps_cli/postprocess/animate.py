@@ -144,8 +144,8 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
     run = load_run(run_dir)
     indices = frame_indices(run, every, times)
 
-    pos = run.position[indices]
-    lo, hi = pl.particle_bounds(run, pos)
+    lo, hi = pl.particle_bounds(run, run.position[indices])
+    pos = pl.view(run, run.position[indices])
     aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
     height = min(8.0, max(2.5, 0.8 * WIDTH_IN * aspect + 1.0))  # axes ~80 % of the width, + room for labels
     fig = Figure(figsize=(WIDTH_IN, height), layout="constrained")
@@ -167,7 +167,7 @@ def write_animation(run_dir, out=None, colour: str = "material", fps: float = 10
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)", fontsize=9)
-    ax.set_ylabel("y (m)", fontsize=9)
+    ax.set_ylabel(pl.vertical_label(run), fontsize=9)
     ax.tick_params(labelsize=8)
     name = run.case.name if run.path.name == run.case.name else f"{run.case.name} (run {run.path.name})"
     if not run.completed:

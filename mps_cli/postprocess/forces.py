@@ -14,7 +14,8 @@ from ..bodies import force_file, read_forces
 from .rundir import PostprocessError, Run
 
 COMPONENTS = {"fx_p": "N_per_m", "fy_p": "N_per_m", "fx_v": "N_per_m", "fy_v": "N_per_m", "fx": "N_per_m",
-              "fy": "N_per_m", "moment": "N_m_per_m"}
+              "fy": "N_per_m", "moment": "N_m_per_m"}  # 2D
+COMPONENTS_3D = {**{f"f{c}{p}": "N" for c in "xyz" for p in ("_p", "_v", "")}, "mx": "N_m", "my": "N_m", "mz": "N_m"}
 
 
 def body_forces(run: Run) -> dict[str, dict[str, np.ndarray]]:
@@ -28,7 +29,9 @@ def body_forces(run: Run) -> dict[str, dict[str, np.ndarray]]:
             f = read_forces(path)
         except (OSError, ValueError) as exc:
             raise PostprocessError(str(exc).splitlines()[0]) from None
-        f["fx"], f["fy"] = f["fx_p"] + f["fx_v"], f["fy_p"] + f["fy_v"]
+        for c in ("x", "y", "z"):
+            if f"f{c}_p" in f:
+                f[f"f{c}"] = f[f"f{c}_p"] + f[f"f{c}_v"]
         out[b.name] = f
     return out
 
@@ -43,7 +46,7 @@ def summary(forces: dict[str, dict[str, np.ndarray]]) -> dict:
             continue
         late = t >= 0.5 * t[-1]
         s = {"window_s": [0.5 * float(t[-1]), float(t[-1])], "steps": int(late.sum())}
-        for c, unit in COMPONENTS.items():
+        for c, unit in (COMPONENTS if "fz" not in f else COMPONENTS_3D).items():
             v = float(f[c][late].mean())
             s[f"{c}_mean_{unit}"] = v if math.isfinite(v) else None
         out[name] = s
@@ -58,6 +61,11 @@ def table_lines(s: dict) -> list[str]:
             lines.append(f"body {name}: no force rows")
             continue
         w = b["window_s"]
+        if "fz_mean_N" in b:
+            lines.append(f"body {name}, mean over t = {w[0]:g}-{w[1]:g} s: force ({b['fx_mean_N']:.4g}, {b['fy_mean_N']:.4g}, "
+                         f"{b['fz_mean_N']:.4g}) N (pressure ({b['fx_p_mean_N']:.4g}, {b['fy_p_mean_N']:.4g}, {b['fz_p_mean_N']:.4g})), "
+                         f"moment ({b['mx_mean_N_m']:.4g}, {b['my_mean_N_m']:.4g}, {b['mz_mean_N_m']:.4g}) N m")
+            continue
         lines.append(f"body {name}, mean over t = {w[0]:g}-{w[1]:g} s: force x {b['fx_mean_N_per_m']:.4g} N/m "
                      f"(pressure {b['fx_p_mean_N_per_m']:.4g}, viscous {b['fx_v_mean_N_per_m']:.4g}), y "
                      f"{b['fy_mean_N_per_m']:.4g} N/m (pressure {b['fy_p_mean_N_per_m']:.4g}, viscous "

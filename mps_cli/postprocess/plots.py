@@ -101,20 +101,39 @@ def material_colours(names: list[str]) -> list[str]:
 COLOURINGS_UNITS = {"pressure": "pressure (Pa)", "speed": "speed (m/s)"}
 
 
+def view(run, p: np.ndarray) -> np.ndarray:
+    """(..., 2) picture coordinates (m) of positions p ((N, dim) or (S, N, dim), m): (x, y) in 2D; in 3D the side view
+    (x, z) of the slice within l0/2 of the tank's mid-plane across the flow (y), the particles off it NaN (not drawn)."""
+    if p.shape[-1] == 2:
+        return p[..., :2]
+    tk = run.case.tank
+    mid = 0.5 * (tk.min[1] + tk.max[1])
+    out = p[..., [0, 2]].copy()
+    out[np.abs(p[..., 1] - mid) > 0.5 * run.l0] = np.nan
+    return out
+
+
+def vertical_label(run) -> str:
+    return "z (m)" if run.case.dimension == 3 else "y (m)"
+
+
 def particle_bounds(run, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper corner (m) of a particle picture: the tank with its wall rows; with an open top, up to
-    the highest particle in `positions` ((N, dim) or (S, N, dim), m) if that is above the tank."""
+    """Lower and upper corner (m) of a particle picture (:func:`view` coordinates): the tank with its wall rows;
+    with an open top, up to the highest particle in `positions` ((N, dim) or (S, N, dim), m) if that is above the
+    tank."""
     case = run.case
-    lo = np.array(case.tank.min[:2]) - (case.tank.wall_rows + 0.5) * run.l0
-    hi = np.array(case.tank.max[:2]) + (case.tank.wall_rows + 0.5) * run.l0
+    axes = [0, case.dimension - 1]
+    lo = np.array([case.tank.min[a] for a in axes]) - (case.tank.wall_rows + 0.5) * run.l0
+    hi = np.array([case.tank.max[a] for a in axes]) + (case.tank.wall_rows + 0.5) * run.l0
     if case.tank.open_top:
-        hi[1] = max(case.tank.max[1], float(positions[..., 1].max())) + run.l0
+        hi[1] = max(case.tank.max[-1], float(positions[..., -1].max())) + run.l0
     return lo, hi
 
 
 def add_discs(ax, run, p: np.ndarray, sel: np.ndarray, colours=None, values=None, cmap=None, vmin=None, vmax=None):
-    """Particles `sel` at positions p (N, dim) m as discs of diameter l0 in data units (they touch at any dpi),
-    filled with `colours`, or with `values` through `cmap` between vmin and vmax; returns the collection."""
+    """Particles `sel` at picture positions p (N, 2) m (:func:`view`) as discs of diameter l0 in data units (they
+    touch at any dpi), filled with `colours`, or with `values` through `cmap` between vmin and vmax; returns the
+    collection."""
     n = int(sel.sum())
     ec = EllipseCollection(np.full(n, run.l0), np.full(n, run.l0), np.zeros(n), units="xy",
                            offsets=p[sel, :2], offset_transform=ax.transData, linewidths=0)
@@ -158,8 +177,8 @@ def fluid_values(run, i: int, colour_by: str) -> tuple[np.ndarray, str]:
 
 def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
     """Fig. 2: particles as discs of diameter l0 at snapshot i, coloured by material, pressure (Pa) or speed (m/s)."""
-    p = run.position[i]
-    lo, hi = particle_bounds(run, p)
+    lo, hi = particle_bounds(run, run.position[i])
+    p = view(run, run.position[i])
     width = 10.0
     height = min(12.0, max(2.5, width * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 1.0))
     fig = Figure(figsize=(width, height), layout="constrained")
@@ -178,8 +197,8 @@ def plot_particles(path: Path, run, i: int, colour_by: str, title: str):
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title)
+    ax.set_ylabel(vertical_label(run))
+    ax.set_title(title + (" (centre slice)" if run.case.dimension == 3 else ""))
     _save(fig, path, dpi=PARTICLE_DPI)
 
 
@@ -251,20 +270,22 @@ def plot_compare_lateral(path: Path, results: dict[str, tuple], times: list[floa
 
 
 def plot_forces(path: Path, f: dict[str, np.ndarray], name: str, title: str):
-    """A body's force components (N/m: pressure, viscous, total, in x and y) and its moment (N m/m) against time."""
-    fig = Figure(figsize=(8, 6), layout="constrained")
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    for ax, comp in ((ax1, "x"), (ax2, "y")):
+    """A body's force components (N/m in 2D, N in 3D: pressure, viscous, total, per axis) and its moment against time."""
+    comps = "xyz" if "fz" in f else "xy"
+    unit = "N" if "fz" in f else "N/m"
+    fig = Figure(figsize=(8, 3 * len(comps)), layout="constrained")
+    axs = fig.subplots(len(comps), 1, sharex=True)
+    for ax, comp in zip(axs, comps):
         ax.plot(f["t"], f[f"f{comp}_p"], "-", color="C0", lw=0.6, alpha=0.8, label=f"pressure f{comp}_p")
         ax.plot(f["t"], f[f"f{comp}_v"], "-", color="C1", lw=0.9, label=f"viscous f{comp}_v")
         ax.plot(f["t"], f[f"f{comp}"], "-", color="k", lw=0.6, alpha=0.6, label=f"total f{comp}")
         ax.axhline(0, color="0.7", lw=0.6)
-        ax.set_ylabel(f"force {comp} (N/m)")
+        ax.set_ylabel(f"force {comp} ({unit})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left")
-    mx = ax2.twinx()
-    mx.plot(f["t"], f["moment"], ":", color="C2", lw=0.8)
-    mx.set_ylabel("moment (N m/m, dotted)", color="C2")
-    ax2.set_xlabel("time (s)")
-    ax1.set_title(f"{title}: force of the fluid on body {name!r}, every step")
+    mx = axs[1].twinx()
+    mx.plot(f["t"], f["moment"] if "moment" in f else f["mz"], ":", color="C2", lw=0.8)
+    mx.set_ylabel("moment (N m/m, dotted)" if "moment" in f else "z moment (N m, dotted)", color="C2")
+    axs[-1].set_xlabel("time (s)")
+    axs[0].set_title(f"{title}: force of the fluid on body {name!r}, every step")
     _save(fig, path)

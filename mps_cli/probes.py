@@ -1,0 +1,172 @@
+"""Probes (``[[probe]]``): points where a run samples the water height or the pressure every step, into probes.csv.
+
+The gauges of an experiment are points, and the particles never sit on them; each probe reads a smooth,
+radius-limited average of the particles around its point, the same in 2D and 3D (vertical axis: the last one).
+
+height (m): the depth of fluid above the probe's base elevation z_p (its vertical coordinate) in a vertical column of
+horizontal radius R (default 2 l0), counted as volume per plan area,
+
+    h = l0^d / A_R  sum_{fluid j} f_j W(s_j),    W(s) = (1 - s^2 / R^2)^2 for s < R, else 0,
+
+f_j = min(1, max(0, (z_j - z_p) / l0 + 1/2)) the part of particle j's height l0 above the base, s_j its horizontal
+distance from the probe, A_R = int W = 16 R / 15 in 2D (one horizontal axis) and
+pi R^2 / 3 in 3D. Each particle carries l0^d of fluid, so h is the depth of a uniform layer whatever the particles'
+packing, and the smooth weight makes it insensitive to where the probe lies on the lattice (a plain count in a
+circle jumps by a column). Spray and drops above the sheet count as the water they are (a wave gauge reads the
+wetted length of its wire; under splashing the two differ).
+
+pressure (Pa): the value at the point of the weighted linear least-squares fit P(x) = a + b . (x - x_p) to the
+pressure of the fluid particles and the pressure-row wall particles (the particles of the pressure equation, tank
+and bodies; dummy rows have none) within R of the point (default re_number_density l0), weights W(r) as above
+with r the distance in d dimensions (moving least squares, first order: a sensor on a wall face, whose neighbours
+all lie on one side beyond the wall's first row, reads a linear field exactly, where a weighted mean would read it
+at the neighbours' centroid, 1.3% low on the floor of a hydrostatic tank). The fit falls back to the weighted mean
+with too few neighbours (at most 2 (d + 1)) or a singular moment matrix, is clipped to the range of the
+neighbours' pressures (a film or a drop does not extrapolate), and is 0 where none are within R (dry).
+
+Output: ``probes.csv`` in the run directory, a header ``t,<name>,...`` then one row per step, flushed at every
+snapshot; a resumed run continues it without a duplicated or missing row (:class:`ProbeLog`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+from .case import Case
+from .jit import PRANGE
+from .operators import DUMMY, FLUID
+
+FILE = "probes.csv"
+HEIGHT, PRESSURE = 0, 1
+
+
+@njit(cache=True, parallel=PRANGE)
+def probe_values(points, kinds, radii, pos, pressure, kind, l0):
+    """(n_probes,) the value of each probe (module docstring): `points` (n_probes, dim) m, `kinds` HEIGHT or
+    PRESSURE, `radii` m; particle positions `pos` (N, dim) m, `pressure` (N,) Pa, `kind` (N,)."""
+    m = points.shape[0]
+    n, dim = pos.shape
+    v = dim - 1  # the vertical axis
+    out = np.zeros(m)
+    for k in prange(m):
+        r2max = radii[k] * radii[k]
+        if kinds[k] == HEIGHT:
+            acc = 0.0
+            for j in range(n):
+                # the part of the particle's height l0 above the base (a particle centred on it: half)
+                frac = min(1.0, (pos[j, v] - points[k, v]) / l0 + 0.5)
+                if kind[j] != FLUID or frac <= 0.0:
+                    continue
+                s2 = 0.0
+                for d in range(v):
+                    s2 += (pos[j, d] - points[k, d]) ** 2
+                if s2 < r2max:
+                    acc += frac * (1.0 - s2 / r2max) ** 2
+            area = 16.0 * radii[k] / 15.0 if v == 1 else math.pi * r2max / 3.0
+            out[k] = acc * l0**dim / area
+            continue
+        # pressure: weighted linear least squares P(x) = a + b . (x - x_p), the value a
+        mat = np.zeros((dim + 1, dim + 1))
+        rhs = np.zeros(dim + 1)
+        basis = np.zeros(dim + 1)
+        count = 0
+        wsum = 0.0
+        lo, hi = np.inf, -np.inf
+        for j in range(n):
+            if kind[j] == DUMMY:
+                continue
+            s2 = 0.0
+            for d in range(dim):
+                s2 += (pos[j, d] - points[k, d]) ** 2
+            if s2 >= r2max:
+                continue
+            w = (1.0 - s2 / r2max) ** 2
+            basis[0] = 1.0
+            for d in range(dim):
+                basis[d + 1] = (pos[j, d] - points[k, d]) / l0
+            for a in range(dim + 1):
+                rhs[a] += w * pressure[j] * basis[a]
+                for b in range(dim + 1):
+                    mat[a, b] += w * basis[a] * basis[b]
+            count += 1
+            wsum += w
+            lo = min(lo, pressure[j])
+            hi = max(hi, pressure[j])
+        if count == 0:
+            out[k] = 0.0
+            continue
+        shepard = rhs[0] / wsum
+        value = shepard
+        if count > 2 * (dim + 1) and abs(np.linalg.det(mat)) > 1e-6 * wsum ** (dim + 1):
+            value = np.linalg.solve(mat, rhs)[0]
+        # a one-sided neighbourhood (a thin film, a drop) must not extrapolate beyond the values it has
+        out[k] = min(hi, max(lo, value))
+    return out
+
+
+class Probes:
+    """The probes of a case as arrays for :func:`probe_values`."""
+
+    def __init__(self, case: Case):
+        self.names = [p.name for p in case.probes]
+        self.points = np.array([p.position for p in case.probes], dtype=np.float64).reshape(-1, case.dimension)
+        self.kinds = np.array([HEIGHT if p.kind == "height" else PRESSURE for p in case.probes], dtype=np.int64)
+        self.radii = np.array([p.radius for p in case.probes], dtype=np.float64)
+        self.l0 = case.spacing
+
+    def sample(self, particles) -> np.ndarray:
+        """(n_probes,) the probes' values now: m (height), Pa (pressure)."""
+        return probe_values(self.points, self.kinds, self.radii, particles.position, particles.pressure,
+                            particles.kind, self.l0)
+
+
+class ProbeLog:
+    """``probes.csv`` in the run directory: a header ``t,<names>`` then one row per step (the values after it).
+
+    Rows are appended as the steps go and flushed at every snapshot; a resumed run (`resume_time`, the snapshot's
+    time in s) first drops the rows after it, as the force files do (bodies.ForceLog)."""
+
+    def __init__(self, run_dir: Path, case: Case, resume_time: float | None = None):
+        from .bodies import _rows_until
+
+        self.probes = Probes(case)
+        self.path = Path(run_dir) / FILE
+        columns = ("t", *self.probes.names)
+        if resume_time is None or not self.path.is_file():
+            self.path.write_text(",".join(columns) + "\n")
+        else:
+            self.path.write_text("".join(_rows_until(self.path, resume_time, columns)))
+        self.file = open(self.path, "a")
+
+    def append(self, t: float, particles) -> None:
+        vals = self.probes.sample(particles)
+        self.file.write(f"{t:.17g}," + ",".join(f"{float(v):.9g}" for v in vals) + "\n")
+
+    def flush(self) -> None:
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def read_probes(path: Path) -> dict[str, np.ndarray]:
+    """probes.csv as {column: (rows,) array}; a row cut off mid-line (a killed run) is left out."""
+    text = Path(path).read_text().splitlines()
+    if not text or text[0].split(",")[0] != "t":
+        raise ValueError(f"{path}: not a probe file (expected a header t,<probe names>)")
+    cols = text[0].split(",")
+    rows = []
+    for line in text[1:]:
+        parts = line.split(",")
+        if len(parts) != len(cols):
+            continue
+        try:
+            rows.append([float(x) for x in parts])
+        except ValueError:
+            continue
+    arr = np.array(rows, dtype=np.float64).reshape(-1, len(cols))
+    return {c: arr[:, k] for k, c in enumerate(cols)}
