@@ -498,6 +498,7 @@ BODY_SHAPE_KEYS = {"box": ("min", "max"), "cylinder": ("centre", "radius")}
 # [[probe]]: points sampled every step into probes.csv (mps_cli/probes.py)
 PROBE_KINDS = ("height", "pressure")
 PROBE_HEIGHT_RADIUS = 2.0  # l0: the default column radius of a height probe
+PROBE_PRESSURE_RADIUS = 1.5  # l0: the default neighbourhood radius of a pressure probe (probes.py says why)
 PROBE_KEYS = {
     "name": Key("str", REQUIRED, rule("unique; letters, digits, '_', '-', '.'", lambda v: None if _NAME.fullmatch(v)
                 else "must be letters, digits, '_', '-', '.' (it names a column of probes.csv)"),
@@ -507,7 +508,7 @@ PROBE_KEYS = {
     "position": Key("vector", REQUIRED, unit="m", doc="the point, inside the tank; for a height probe its vertical "
                     "coordinate is the base the depth is measured from"),
     "radius": Key("float", None, positive, unit="m",
-                  default_doc="2 particles.spacing (height), re_number_density x particles.spacing (pressure)",
+                  default_doc="2 particles.spacing (height), 1.5 particles.spacing (pressure)",
                   doc="height: horizontal radius of the column; pressure: radius of the neighbourhood averaged"),
 }
 BODY_MOTION_KEYS = ("motion_time", "motion_velocity")
@@ -1051,7 +1052,7 @@ def _probes(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, re_n: float) -> tup
             ctx.fail(f"{path}.position", f"{_fmt_vec(p['position'])} m: {'xyz'[d]} = {p['position'][d]:g} m is outside "
                      f"the tank; allowed: {tank.min[d]:g} to {tank.max[d]:g} m")
         if p["radius"] is None:
-            p["radius"] = (PROBE_HEIGHT_RADIUS if p["kind"] == "height" else re_n) * l0
+            p["radius"] = (PROBE_HEIGHT_RADIUS if p["kind"] == "height" else PROBE_PRESSURE_RADIUS) * l0
         out.append(Probe(**p))
     return tuple(out)
 

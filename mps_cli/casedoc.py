@@ -56,8 +56,8 @@ TABLES = [  # (heading, table name in the file, keys, note)
      "Zero or more points where the run samples the water height or the pressure after every step, into "
      "`probes.csv` in the run directory (`mps_cli/probes.py`; the gauges and sensors of an experiment). A height "
      "probe reads the depth of fluid above its point in a vertical column (volume per plan area, smoothly weighted "
-     "over `radius`); a pressure probe the first-order (moving least squares) fit of the fluid and wall pressures "
-     "within `radius` at its point, 0 when dry. Names are unique and not `t` (the time column)."),
+     "over `radius`); a pressure probe the weighted mean of the fluid and wall pressures within `radius`, 0 "
+     "when dry. Names are unique and not `t` (the time column)."),
     ("[time]", "time", c.SCHEMA["time"], ""),
     ("[solver]", "solver", c.SCHEMA["solver"], ""),
     ("[output]", "output", c.SCHEMA["output"], ""),

@@ -15,14 +15,15 @@ packing, and the smooth weight makes it insensitive to where the probe lies on t
 circle jumps by a column). Spray and drops above the sheet count as the water they are (a wave gauge reads the
 wetted length of its wire; under splashing the two differ).
 
-pressure (Pa): the value at the point of the weighted linear least-squares fit P(x) = a + b . (x - x_p) to the
-pressure of the fluid particles and the pressure-row wall particles (the particles of the pressure equation, tank
-and bodies; dummy rows have none) within R of the point (default re_number_density l0), weights W(r) as above
-with r the distance in d dimensions (moving least squares, first order: a sensor on a wall face, whose neighbours
-all lie on one side beyond the wall's first row, reads a linear field exactly, where a weighted mean would read it
-at the neighbours' centroid, 1.3% low on the floor of a hydrostatic tank). The fit falls back to the weighted mean
-with too few neighbours (at most 2 (d + 1)) or a singular moment matrix, is clipped to the range of the
-neighbours' pressures (a film or a drop does not extrapolate), and is 0 where none are within R (dry).
+pressure (Pa): the weighted mean, weights W(r) as above with r the distance in d dimensions, of the pressure of
+the fluid particles and the pressure-row wall particles (the particles of the pressure equation, tank and bodies;
+dummy rows have none) within R of the point, 0 where none are within R (dry). The default R = 1.5 l0 keeps it
+local and, for a sensor on a wall face, takes the wall's first row (l0 / 2 behind the face) and the fluid's first
+row (l0 / 2 in front) with the same horizontal offsets, so a pressure that varies linearly across the face is read
+at the face itself; a wider radius reads it at the neighbours' centroid (R = 2.1 l0: 1.3% low on the floor of a
+hydrostatic tank, where the fluid rows reach further than the single wall row). A first-order (moving least
+squares) fit corrects that bias but, over the impact on a wall, halved the peak at l0 = 0.05 m (a linear fit
+across the kink of the pressure at the wall).
 
 Output: ``probes.csv`` in the run directory, a header ``t,<name>,...`` then one row per step, flushed at every
 snapshot; a resumed run continues it without a duplicated or missing row (:class:`ProbeLog`).
@@ -69,42 +70,20 @@ def probe_values(points, kinds, radii, pos, pressure, kind, l0):
             area = 16.0 * radii[k] / 15.0 if v == 1 else math.pi * r2max / 3.0
             out[k] = acc * l0**dim / area
             continue
-        # pressure: weighted linear least squares P(x) = a + b . (x - x_p), the value a
-        mat = np.zeros((dim + 1, dim + 1))
-        rhs = np.zeros(dim + 1)
-        basis = np.zeros(dim + 1)
-        count = 0
+        # pressure: the weighted mean over the particles of the pressure equation within the radius
+        acc = 0.0
         wsum = 0.0
-        lo, hi = np.inf, -np.inf
         for j in range(n):
             if kind[j] == DUMMY:
                 continue
             s2 = 0.0
             for d in range(dim):
                 s2 += (pos[j, d] - points[k, d]) ** 2
-            if s2 >= r2max:
-                continue
-            w = (1.0 - s2 / r2max) ** 2
-            basis[0] = 1.0
-            for d in range(dim):
-                basis[d + 1] = (pos[j, d] - points[k, d]) / l0
-            for a in range(dim + 1):
-                rhs[a] += w * pressure[j] * basis[a]
-                for b in range(dim + 1):
-                    mat[a, b] += w * basis[a] * basis[b]
-            count += 1
-            wsum += w
-            lo = min(lo, pressure[j])
-            hi = max(hi, pressure[j])
-        if count == 0:
-            out[k] = 0.0
-            continue
-        shepard = rhs[0] / wsum
-        value = shepard
-        if count > 2 * (dim + 1) and abs(np.linalg.det(mat)) > 1e-6 * wsum ** (dim + 1):
-            value = np.linalg.solve(mat, rhs)[0]
-        # a one-sided neighbourhood (a thin film, a drop) must not extrapolate beyond the values it has
-        out[k] = min(hi, max(lo, value))
+            if s2 < r2max:
+                w = (1.0 - s2 / r2max) ** 2
+                acc += w * pressure[j]
+                wsum += w
+        out[k] = acc / wsum if wsum > 0.0 else 0.0
     return out
 
 

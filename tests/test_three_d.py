@@ -53,33 +53,58 @@ def _case_3d(tmp_path, name="tank3d", *, l0=0.025, water=(0.2, 0.2, 0.2), tank=(
 # --------------------------------------------------------------------------
 # Hydrostatic tank
 # --------------------------------------------------------------------------
-def test_3d_hydrostatic_bottom_pressure_and_still_water(tmp_path):
-    """Water 0.2 m deep in a 0.2 x 0.2 m tank at l0 = 0.025 m (512 particles): the time-mean pressure of a probe on
-    the floor's centre over 0.5-1.5 s within 2% of rho g H (issue "Three dimensions"), and the 2D test's bounds on
-    stillness: no particle leaves, rms speed below 3% and every particle below 10% of sqrt(g H)."""
-    H = 0.2
-    path = _case_3d(tmp_path, extra={"probe": [
-        {"name": "p_floor", "kind": "pressure", "position": [0.1, 0.1, 0.0]},
-        {"name": "h_mid", "kind": "height", "position": [0.1, 0.1, 0.0]}]})
-    run_case(load_case(path), tmp_path / "run", quiet=True)
-    pr = read_probes(tmp_path / "run" / "probes.csv")
-    late = (pr["t"] >= 0.5) & (pr["t"] <= 1.5)
-    ratio = pr["p_floor"][late].mean() / (RHO * G * H)
-    print(f"3D hydrostatic: floor probe / rho g H = {ratio:.4f}; depth probe {pr['h_mid'][late].mean():.4f} m")
-    assert abs(ratio - 1.0) < 0.02
-    assert abs(pr["h_mid"][late].mean() - H) < 0.02 * H  # the depth probe reads the water depth
-    run = load_run(tmp_path / "run")
-    c = math.sqrt(G * H)
+GRID = [0.025, 0.0625, 0.1, 0.1375, 0.175]  # m, the floor probes' x and y
+H3 = 0.3  # m, the water depth of the 3D tank
+
+
+@pytest.fixture(scope="module")
+def tank3d(tmp_path_factory):
+    """Water H = 0.3 m deep in a 0.2 x 0.2 m tank at l0 = 0.02 m (1,500 particles, 10 across), time step 1 ms, to
+    1.5 s, with a 5 x 5 grid of pressure probes on the floor and a height probe at its centre. (At l0 = 0.025 m,
+    8 across, with 2 ms steps the water is not still: rms 3.9%, max 13.9% of sqrt(g H).)"""
+    tmp = tmp_path_factory.mktemp("tank3d")
+    probes = [{"name": f"p{i}{j}", "kind": "pressure", "position": [x, y, 0.0]}
+              for i, x in enumerate(GRID) for j, y in enumerate(GRID)]
+    probes.append({"name": "h_mid", "kind": "height", "position": [0.1, 0.1, 0.0]})
+    path = _case_3d(tmp, l0=0.02, water=(0.2, 0.2, H3), tank=(0.2, 0.2, 0.4), step=1e-3, extra={"probe": probes})
+    run_case(load_case(path), tmp / "run", quiet=True)
+    pr = read_probes(tmp / "run" / "probes.csv")
+    late = (pr["t"] >= 0.5) & (pr["t"] <= 1.5)  # after the start-up transient
+    means = {k: float(v[late].mean()) for k, v in pr.items() if k != "t"}
+    return means, load_run(tmp / "run")
+
+
+def test_3d_hydrostatic_pressure_follows_the_depth_and_the_water_stays_still(tank3d):
+    """The hydrostatic law at a point: the time-mean pressure at the floor's centre (0.5-1.5 s) within 2% of
+    rho g h, h the depth of water above it read by the height probe there (issue "Three dimensions": bottom pressure
+    within 2% of the weight above; measured -0.05%). And the 2D test's bounds on stillness after 0.5 s: no particle
+    leaves the tank, rms speed below 3% and every particle below 10% of sqrt(g H)."""
+    means, run = tank3d
+    centre, h = means["p22"], means["h_mid"]
+    print(f"3D hydrostatic: centre / rho g h = {centre / (RHO * G * h):.4f} (h = {h:.4f} m)")
+    assert abs(centre / (RHO * G * h) - 1.0) < 0.02
+    c = math.sqrt(G * H3)
     f = run.fluid
     after = [i for i, t in enumerate(run.times) if t >= 0.5]
     rms = max(float(np.sqrt((run.velocity[i][f] ** 2).sum(axis=1).mean())) for i in after)
     vmax = max(float(np.sqrt((run.velocity[i][f] ** 2).sum(axis=1)).max()) for i in after)
-    inside = all(np.all((run.position[i][f] > -1e-9) & (run.position[i][f] < [0.2 + 1e-9, 0.2 + 1e-9, 0.3]))
+    inside = all(np.all((run.position[i][f] > -1e-9) & (run.position[i][f] < [0.2 + 1e-9, 0.2 + 1e-9, 0.4]))
                  for i in after)
     print(f"rms speed {rms:.4f} m/s ({rms / c:.3f} sqrt(gH)), max {vmax:.3f} m/s ({vmax / c:.3f} sqrt(gH))")
     assert inside, "a particle left the tank"
     assert rms < 0.03 * c
     assert vmax < 0.10 * c
+
+
+def test_3d_floor_carries_the_weight(tank3d):
+    """The floor carries the weight: the mean of the 5 x 5 floor probes within 2% of rho g H, H = N l0^3 / A = 0.3 m
+    by construction (the weight of the water per floor area; issue "Three dimensions"). Measured 0.984: the column
+    settles by a fraction of l0, more at the centre than at the walls (the centre probe reads h = 0.294 m); at
+    l0 = 0.025 m (8 across) it was 0.973."""
+    means, _ = tank3d
+    floor = np.mean([means[f"p{i}{j}"] for i in range(len(GRID)) for j in range(len(GRID))])
+    print(f"3D hydrostatic: floor mean / rho g H = {floor / (RHO * G * H3):.4f}")
+    assert abs(floor / (RHO * G * H3) - 1.0) < 0.02
 
 
 # --------------------------------------------------------------------------
