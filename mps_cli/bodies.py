@@ -37,6 +37,9 @@ so that every pair within re counts. A uniform pressure exerts no force on a clo
 the outline of a moving body among disordered fluid particles does not vanish exactly; P_ref,b, the mean pressure
 of the body's particles, takes that level out (under a free surface the hydrostatic pressure at the body's depth,
 often far above the dynamic pressure; in a closed box the stepper holds the level at a zero mean, _zero_level).
+That holds for a body the fluid surrounds; for one that touches the tank at t = 0 (a box standing on the floor,
+SPHERIC Test 2's obstacle) the faces against the tank are never wetted, a uniform pressure on the others is a real
+force (the weight of the water on the box's top), and P_ref = 0 (:func:`touches_tank`).
 
 Moment: the z component of sum (x - c_b) x f about the body's current centre c_b, each pair force applied at the
 pair's midpoint (on the lattice the midpoints of the pairs across a face average to the face); N m per m in 2D. The
@@ -193,6 +196,9 @@ class Bodies:
         self._moment_viscous = self.moment.copy()
         self._d_new = None
         self.counts = np.bincount(self.of, minlength=n).astype(np.float64)
+        # P_ref is taken out only for a body the fluid can surround: one that touches the tank (a box on the floor)
+        # has faces no fluid reaches, and a uniform pressure on its wetted faces is a real force (module docstring)
+        self.surrounded = np.array([not touches_tank(b, case.tank, case.spacing) for b in self.defs], dtype=np.float64)
         self.dummy_of, self.dummy_src, self.dummy_share = _nearest_pressure_rows(self.index, self.of, particles.kind,
                                                                                  self.origin)
         self._t = self._t_new = 0.0
@@ -247,7 +253,7 @@ class Bodies:
         p = pressure.copy()  # the dummy rows carry the pressure of their nearest pressure-row particles
         p[self.dummy_of] = 0.0
         np.add.at(p, self.dummy_of, self.dummy_share * pressure[self.dummy_src])
-        p_ref = np.bincount(self.of, p[self.index], minlength=len(self.defs)) / self.counts
+        p_ref = self.surrounded * np.bincount(self.of, p[self.index], minlength=len(self.defs)) / self.counts
         out = pressure_forces(rows, pos, p, kind, self.body, start, index, re, n0, len(self.defs), self.mass_scale,
                               p_ref, self.centres(self._t_new))
         tot = out.sum(axis=0)
@@ -265,6 +271,16 @@ class Bodies:
                        "moment": self.moment[k].copy() if self.dim == 3 else float(self.moment[k]), "centre": c[k],
                        "velocity": v[k]}
                 for k, name in enumerate(self.names)}
+
+
+def touches_tank(body, tank, l0: float) -> bool:
+    """Does the body's outline at t = 0 come within l0/2 of a face of the tank (a box standing on the floor)?"""
+    if body.shape == "box":
+        lo, hi = body.min, body.max
+    else:
+        lo = [c - body.radius for c in body.centre]
+        hi = [c + body.radius for c in body.centre]
+    return any(a - t0 < 0.5 * l0 or t1 - b < 0.5 * l0 for a, b, t0, t1 in zip(lo, hi, tank.min, tank.max))
 
 
 def _nearest_pressure_rows(index, of, kind, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,9 +13,10 @@ from .operators import DUMMY, FLUID, WALL
 from .particles import build_particles, reference_speed
 from .stepper import Constants
 
-# Measured peak resident memory per particle of a 2D run (bytes), neighbour
-# list, matrix and work arrays included, plus the interpreter and numba.
-BYTES_PER_PARTICLE = 2500
+# Measured peak resident memory per particle (bytes), neighbour list, matrix and work arrays included, plus the
+# interpreter and numba. 3D has 3 to 4 times the neighbours of 2D (32 vs 12 within 2.1 l0, 122 vs 28 within
+# 3.1 l0): longer neighbour lists and Laplacian rows (the 3D figure: scripts/bench.py, docs/performance.md).
+BYTES_PER_PARTICLE = {2: 2500, 3: 4000}
 BASE_BYTES = 250e6
 
 
@@ -47,9 +48,9 @@ def stability_report(case: Case) -> dict:
     return {"courant": dt_c, "viscous": dt_v, "reference_speed": u, "violations": viol, "summary": summary}
 
 
-def memory_estimate(n_particles: float) -> float:
-    """Peak resident memory (bytes) of a run with `n_particles` particles."""
-    return BASE_BYTES + BYTES_PER_PARTICLE * n_particles
+def memory_estimate(n_particles: float, dim: int = 2) -> float:
+    """Peak resident memory (bytes) of a run with `n_particles` particles in `dim` dimensions."""
+    return BASE_BYTES + BYTES_PER_PARTICLE[dim] * n_particles
 
 
 def _cells(lo, hi, l0: float) -> float:
@@ -99,7 +100,7 @@ def memory_limit() -> tuple[float, str]:
 def check_memory(case: Case) -> tuple[float, float]:
     """(particle count, estimated bytes); CaseError if the estimate exceeds the machine's memory."""
     n = estimate_particle_count(case)
-    need = memory_estimate(n)
+    need = memory_estimate(n, case.dimension)
     limit, source = memory_limit()
     if need > limit:
         raise CaseError(
@@ -131,8 +132,18 @@ def case_info(case: Case) -> str:
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "
                          f"m^2/s (implicit viscous solve)")
-    lines.append(f"  wall (pressure) {int(np.count_nonzero(p.kind == WALL)):8d}  ({case.tank.pressure_rows} row(s))")
-    lines.append(f"  wall (dummy)    {int(np.count_nonzero(p.kind == DUMMY)):8d}  ({case.tank.wall_rows - case.tank.pressure_rows} row(s))")
+    tank = p.body < 0
+    lines.append(f"  wall (pressure) {int(np.count_nonzero((p.kind == WALL) & tank)):8d}  ({case.tank.pressure_rows} row(s))")
+    lines.append(f"  wall (dummy)    {int(np.count_nonzero((p.kind == DUMMY) & tank)):8d}  ({case.tank.wall_rows - case.tank.pressure_rows} row(s))")
+    for k, b in enumerate(case.bodies):
+        mine = p.body == k
+        lines.append(f"  body {b.name:<13} {int(np.count_nonzero(mine)):8d}  ({b.shape}, {b.motion}; "
+                     f"{int(np.count_nonzero(mine & (p.kind == WALL)))} in {b.pressure_rows} pressure row(s), "
+                     f"{int(np.count_nonzero(mine & (p.kind == DUMMY)))} dummy)")
+    if case.probes:
+        kinds = [pr.kind for pr in case.probes]
+        lines.append(f"probes: {len(kinds)} ({kinds.count('height')} height, {kinds.count('pressure')} pressure), "
+                     "every step to probes.csv")
     s = case.solver
     lines.append(f"number density / gradient: re = {s.re_number_density} l0 = {c.re_n:.4g} m, n0 = {c.n0:.6g}, N0 = {c.count0}")
     lines.append(f"Laplacian: re = {s.re_laplacian} l0 = {c.re_lap:.4g} m, n0 = {c.n0_lap:.6g}, lambda = {c.lam:.6g} m^2 ({c.lam / case.spacing**2:.5g} l0^2)")
@@ -140,5 +151,5 @@ def case_info(case: Case) -> str:
     steps = case.time.end_time / case.time.step
     lines.append(f"end time {case.time.end_time:g} s: at least {steps:.0f} steps; output every {case.time.output_interval:g} s")
     limit, source = memory_limit()
-    lines.append(f"memory estimate: {memory_estimate(p.n) / 1e6:.0f} MB (limit {limit / 1e6:.0f} MB, {source})")
+    lines.append(f"memory estimate: {memory_estimate(p.n, case.dimension) / 1e6:.0f} MB (limit {limit / 1e6:.0f} MB, {source})")
     return "\n".join(lines)

@@ -7,6 +7,7 @@ Dam-break set-ups of growing size (a water column 0.25 m x 0.5 m in a tank
     python scripts/bench.py                       # the 7k case of issue "The core", dt = 2.5e-4 s
     python scripts/bench.py --sizes 2k 8k 32k 128k
     python scripts/bench.py --sizes 1M --steps 20 # the million-particle memory check
+    python scripts/bench.py --dim 3 --sizes 30k 100k 1M --steps 10   # the 3D dam break (issue "Three dimensions")
     python scripts/bench.py --hamada              # `mps run cases/hamada1998.toml` to 2.0 s, wall time
     python scripts/bench.py --sizes 7k --sim-time 0.5   # fixed simulated time instead of fixed steps
     python scripts/bench.py --json > bench.json   # machine-readable, to compare runs
@@ -54,7 +55,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "32k": 32000, "128k": 128000, "512k": 512000, "1M": 1000000}
+SIZES = {"2k": 2000, "7k": 7000, "8k": 8000, "30k": 30000, "32k": 32000, "100k": 100000, "128k": 128000,
+         "300k": 300000, "512k": 512000, "1M": 1000000}
 
 
 def solver_options(pairs: list[str]) -> dict:
@@ -64,17 +66,22 @@ def solver_options(pairs: list[str]) -> dict:
     return apply_overrides({}, [f"solver.{p}" for p in pairs], "--solver-option").get("solver", {})
 
 
-def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None, options: dict | None = None):
+def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = None, options: dict | None = None,
+                  dim: int = 2):
+    """The dam break of the benchmark; in 3D the same column 0.25 m wide across a tank 0.25 m wide."""
     from mps_cli.case import parse_case
+
+    def v(x, z, y=0.25):
+        return [x, z] if dim == 2 else [x, y, z]
 
     return parse_case(
         {
-            "case": {"name": "bench_dambreak"},
+            "case": {"name": "bench_dambreak", "dimension": dim},
             "particles": {"spacing": l0},
-            "physics": {"gravity": [0.0, -9.81]},
+            "physics": {"gravity": v(0.0, -9.81, 0.0)},
             "materials": {"water": {"density": 1000.0, "kinematic_viscosity": 1e-6}},
-            "fluid": [{"material": "water", "min": [0.0, 0.0], "max": [0.25, 0.5]}],
-            "tank": {"min": [0.0, 0.0], "max": [1.0, 0.6]},
+            "fluid": [{"material": "water", "min": v(0.0, 0.0, 0.0), "max": v(0.25, 0.5)}],
+            "tank": {"min": v(0.0, 0.0, 0.0), "max": v(1.0, 0.6)},
             "time": {"end_time": 10.0, "step": dt, "output_interval": 10.0},
             "solver": {"linear_solver": solver, **({} if tolerance is None else {"tolerance": tolerance}),
                        **(options or {})},
@@ -83,14 +90,14 @@ def dambreak_case(l0: float, solver: str, dt: float, tolerance: float | None = N
     )
 
 
-def spacing_for(n_target: int) -> float:
+def spacing_for(n_target: int, dim: int = 2) -> float:
     """l0 (m) whose dam break has about n_target particles (bisection on the count from the geometry)."""
     from mps_cli.info import estimate_particle_count
 
     lo, hi = 1e-5, 0.05
     for _ in range(60):
         mid = (lo * hi) ** 0.5
-        if estimate_particle_count(dambreak_case(mid, "amg", 1e-4)) > n_target:
+        if estimate_particle_count(dambreak_case(mid, "amg", 1e-4, dim=dim)) > n_target:
             lo = mid
         else:
             hi = mid
@@ -110,7 +117,7 @@ def _rss_mb() -> tuple[float, float]:
 
 
 def run_one(l0: float, steps: int, sim_time: float | None, solver: str, tolerance: float | None = None,
-            options: dict | None = None) -> dict:
+            options: dict | None = None, dim: int = 2) -> dict:
     """One set-up, in this process: warm-up on a tiny case, then the timed steps."""
     import numpy as np
 
@@ -122,7 +129,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     dt = 2.5e-4 * l0 / spacing_for(SIZES["7k"])
     # warm-up: every kernel compiled or loaded from the cache, on a tiny case
     t0, c0 = time.perf_counter(), time.process_time()
-    small = dambreak_case(0.02, solver, 2.5e-4 * 4, options=options)
+    small = dambreak_case(0.02 if dim == 2 else 0.05, solver, 2.5e-4 * 4, options=options, dim=dim)
     ps = build_particles(small)
     st = Stepper(small, ps)
     for _ in range(3):
@@ -130,7 +137,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     warm, warm_cpu = time.perf_counter() - t0, time.process_time() - c0
     base_mb, _ = _rss_mb()
 
-    case = dambreak_case(l0, solver, dt, tolerance, options)
+    case = dambreak_case(l0, solver, dt, tolerance, options, dim=dim)
     p = build_particles(case)
     st = Stepper(case, p)
     st.step(p, dt)  # first step: AMG set-up and list build, not timed
@@ -153,6 +160,7 @@ def run_one(l0: float, steps: int, sim_time: float | None, solver: str, toleranc
     _, peak_mb = _rss_mb()
     setups = getattr(st.solver, "setups", None)
     return {
+        "dimension": dim,
         "particles": int(p.n),
         "fluid_particles": int(p.counts()["fluid"]),
         "spacing": l0,
@@ -247,7 +255,7 @@ def _print(res: dict):
         if res.get("seconds_per_phase"):
             print("  seconds per phase: " + ", ".join(f"{k} {v:.1f}" for k, v in res["seconds_per_phase"].items()))
         return
-    print(f"dam break {res['particles']} particles (l0 = {res['spacing']:.3g} m, dt = {res['dt']:.3g} s, {res['solver']} to {res['tolerance']:g}, "
+    print(f"{res.get('dimension', 2)}D dam break {res['particles']} particles (l0 = {res['spacing']:.3g} m, dt = {res['dt']:.3g} s, {res['solver']} to {res['tolerance']:g}, "
           f"{res['numba_threads']} threads): {res['ms_per_step']:.2f} ms/step over {res['steps']} steps, "
           f"{res['wall_seconds_per_simulated_second']:.1f} s wall per simulated s")
     print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
@@ -270,6 +278,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", nargs="*", default=["7k"], help=f"set-ups by particle count: {', '.join(SIZES)} (default 7k)")
     ap.add_argument("--spacing", type=float, default=None, help="one set-up at this l0 (m) instead of --sizes")
+    ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                    help="dimension of the dam break (3: the column 0.25 m wide across a 0.25 m tank)")
     ap.add_argument("--steps", type=int, default=100, help="timed steps per set-up (default 100)")
     ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per set-up instead of --steps")
     ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
@@ -312,7 +322,8 @@ def main(argv=None):
             print(json.dumps(results, indent=2))
         return 0
     if a.one is not None:
-        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance, solver_options(a.solver_option))))
+        print(json.dumps(run_one(a.one, a.steps, a.sim_time, a.solver, a.tolerance, solver_options(a.solver_option),
+                                 a.dim)))
         return 0
 
     caches = []
@@ -324,9 +335,10 @@ def main(argv=None):
             caches.append(tempfile.TemporaryDirectory())
             env["NUMBA_CACHE_DIR"] = caches[-1].name
         return env
-    spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s]) for s in a.sizes]
+    spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s], a.dim) for s in a.sizes]
     for l0 in spacings:
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver]
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver,
+               "--dim", str(a.dim)]
         if a.sim_time is not None:
             cmd += ["--sim-time", repr(a.sim_time)]
         if a.tolerance is not None:

@@ -109,8 +109,17 @@ def reference_value(reference: dict, quantity: str, t: float) -> tuple[float | N
     return pv, (float(ev) if isinstance(ev, (int, float)) else None)
 
 
+def centre_slice(run: Run, p: np.ndarray, half: float) -> np.ndarray:
+    """(N,) bool: in 3D the particles within `half` (m) of the tank's mid-plane across the flow (y); in 2D all."""
+    if run.case.dimension == 2:
+        return np.ones(len(p), dtype=bool)
+    tk = run.case.tank
+    return np.abs(p[:, 1] - 0.5 * (tk.min[1] + tk.max[1])) <= half + 1e-9 * run.l0
+
+
 def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
-    """Displacement curves, profiles and derived numbers at the snapshots `indices`.
+    """Displacement curves, profiles and derived numbers at the snapshots `indices`; in 3D on the centre slice
+    (the top-row particles within l0/2 of the mid-plane at t = 0, the profile of the sand within l0 of it).
 
     Returns {"distance" (M,) m from the upstream end of the tracked particles, "x0" (M,) m,
     "displacement" [(M,) m per time], "profile_x" (B,) m, "profile" [(B,) m: initial, then per time],
@@ -119,11 +128,12 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
     l0 = run.l0
     sand = run.material_mask(cfg.material)
     p0 = run.position[0]
-    idx = sf.top_row(p0, sand, l0)
+    idx = sf.top_row(p0, sand & centre_slice(run, p0, 0.5 * l0), l0)
     lo, hi = run.case.tank.min[0], run.case.tank.max[0]
 
     def profile(i):
-        p, s = run.position[i], sand & ~run.frozen[i]
+        p = run.position[i]
+        s = sand & ~run.frozen[i] & centre_slice(run, p, l0)
         return sf.surface_profile(p[s, 0], p[s, -1], l0, lo, hi, keep_empty=True, width=cfg.profile_bin)
 
     px, h0 = profile(0)

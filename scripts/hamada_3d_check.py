@@ -1,0 +1,79 @@
+#!/usr/bin/env python
+"""The paper's case in 3D (cases/hamada1998_3d.toml, 0.1 m wide) against the 2D run at the same spacing.
+
+    python scripts/hamada_3d_check.py                       # l0 = 0.02 m, runs both into runs/hamada_3d_check/
+    python scripts/hamada_3d_check.py --spacing 0.01        # the shipped spacing (140k particles in 3D: hours here)
+    python scripts/hamada_3d_check.py --no-run              # analyse the runs already there
+
+Runs cases/hamada1998.toml and cases/hamada1998_3d.toml at --spacing (both with --set particles.spacing) unless
+--no-run, then compares at the case's [postprocess] times (1.0, 1.5, 2.0 s) the lateral-spreading measures of
+`mps postprocess` (mps_cli/postprocess/lateral.py; in 3D on the centre slice): the displacement at A (relative
+difference) and the sand surface profile (mean and largest |z_3D - z_2D| over the bins where both have sand,
+and their mean relative to the 2D elevation). Target (issue "Three dimensions"): within 10%. Prints the wall
+time of each run (run.json). Exit status 1 if a run is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mps_cli.postprocess import lateral as lt  # noqa: E402
+from mps_cli.postprocess.report import resolve_times  # noqa: E402
+from mps_cli.postprocess.rundir import load_run  # noqa: E402
+
+
+def analyse(run_dir: Path) -> tuple[dict, float]:
+    run = load_run(run_dir)
+    cfg = lt.lateral_config(run)
+    return lt.analyse(run, cfg, resolve_times(run, None)), float(run.manifest.get("wall_seconds", float("nan")))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--spacing", type=float, default=0.02, help="l0 (m) of both runs (default 0.02)")
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "hamada_3d_check", help="parent of the two runs")
+    ap.add_argument("--no-run", action="store_true", help="analyse existing runs only")
+    a = ap.parse_args(argv)
+    tag = f"l0_{a.spacing:g}"
+    dirs = {"2D": a.out / f"2d_{tag}", "3D": a.out / f"3d_{tag}"}
+    cases = {"2D": ROOT / "cases" / "hamada1998.toml", "3D": ROOT / "cases" / "hamada1998_3d.toml"}
+    if not a.no_run:
+        for k in ("2D", "3D"):
+            subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(cases[k]), "--out", str(dirs[k]),
+                            "--overwrite", "-q", "--set", f"particles.spacing={a.spacing}",
+                            "--set", "output.vtu=false"], check=True, cwd=ROOT)
+    try:
+        (r2, w2), (r3, w3) = analyse(dirs["2D"]), analyse(dirs["3D"])
+    except Exception as exc:  # noqa: BLE001 - a missing or unreadable run: one line
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 1
+    print(f"l0 = {a.spacing:g} m; wall time 2D {w2:.0f} s, 3D {w3:.0f} s")
+    print(f"{'t (s)':>6} {'disp A 2D':>10} {'disp A 3D':>10} {'rel':>7} {'profile |dz| mean':>18} {'max':>7} {'rel':>7}")
+    out = []
+    for k, (m2, m3) in enumerate(zip(r2["metrics"], r3["metrics"])):
+        z2, z3 = r2["profile"][k + 1], r3["profile"][k + 1]
+        both = ~np.isnan(z2) & ~np.isnan(z3)
+        dz = np.abs(z3[both] - z2[both])
+        rel_a = m3["disp_a"] / m2["disp_a"] - 1.0
+        rel_z = float(dz.mean() / np.abs(z2[both]).mean())
+        out.append({"time": m2["time"], "disp_a_2d": m2["disp_a"], "disp_a_3d": m3["disp_a"], "disp_a_rel": rel_a,
+                    "profile_dz_mean": float(dz.mean()), "profile_dz_max": float(dz.max()), "profile_rel": rel_z})
+        print(f"{m2['time']:6.2f} {m2['disp_a']:10.4f} {m3['disp_a']:10.4f} {100 * rel_a:+6.1f}% "
+              f"{dz.mean():18.4f} {dz.max():7.4f} {100 * rel_z:6.1f}%")
+    (a.out / f"comparison_{tag}.json").write_text(json.dumps({"spacing": a.spacing, "wall_2d_s": w2,
+                                                              "wall_3d_s": w3, "times": out}, indent=2) + "\n")
+    print(f"table: {a.out / f'comparison_{tag}.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
