@@ -61,6 +61,7 @@ from . import operators as op
 from .case import Case
 from .jit import PRANGE
 from .operators import DUMMY, FLUID, distance2, pair_viscosity, weight
+from .output.steplog import read_columns, rows_until
 
 CSV_COLUMNS = ("t", "fx_p", "fy_p", "fx_v", "fy_v", "moment", "x", "y", "u", "v")  # 2D
 CSV_COLUMNS_3D = ("t", "fx_p", "fy_p", "fz_p", "fx_v", "fy_v", "fz_v", "mx", "my", "mz", "x", "y", "z", "u", "v", "w")
@@ -327,7 +328,7 @@ class ForceLog:
             if resume_time is None or not path.is_file():
                 path.write_text(",".join(self.columns) + "\n")
             else:
-                path.write_text("".join(_rows_until(path, resume_time, self.columns)))
+                path.write_text("".join(rows_until(path, resume_time, self.columns)))
             self.files.append(open(path, "a"))
 
     def append(self, t: float, bodies: Bodies) -> None:
@@ -347,24 +348,6 @@ class ForceLog:
             fh.close()
 
 
-def _rows_until(path: Path, t_last: float, columns: tuple[str, ...]) -> list[str]:
-    """The header and the complete rows of a force file with t <= t_last (s)."""
-    lines = path.read_text().splitlines(keepends=True)
-    keep = [",".join(columns) + "\n"]
-    for line in lines[1:]:
-        parts = line.rstrip("\n").split(",")
-        if not line.endswith("\n") or len(parts) != len(columns):
-            break
-        try:
-            t = float(parts[0])
-        except ValueError:
-            break
-        if t > t_last:
-            break
-        keep.append(line)
-    return keep
-
-
 def read_forces(path: Path) -> dict[str, np.ndarray]:
     """A force file as {column: (rows,) array}; a row cut off mid-line (a killed run) is left out."""
     text = Path(path).read_text().splitlines()
@@ -373,14 +356,4 @@ def read_forces(path: Path) -> dict[str, np.ndarray]:
     if cols is None:
         raise ValueError(f"{path}: not a force file (expected the header {','.join(CSV_COLUMNS)} in 2D, "
                          f"{','.join(CSV_COLUMNS_3D)} in 3D)")
-    rows = []
-    for line in text[1:]:
-        parts = line.split(",")
-        if len(parts) != len(cols):
-            continue
-        try:
-            rows.append([float(x) for x in parts])
-        except ValueError:
-            continue
-    arr = np.array(rows, dtype=np.float64).reshape(-1, len(cols))
-    return {c: arr[:, k] for k, c in enumerate(cols)}
+    return read_columns(text[1:], list(cols))

@@ -974,13 +974,9 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
     the body inside the tank over the whole motion, overlapping no other body at t = 0, and no fluid block lying
     wholly inside it (fluid particles inside a body's outline are not created: mps_cli/particles.py). An outline off
     the cell faces of the tank's l0 lattice is a warning."""
-    if raw is None:
-        return ()
-    if not isinstance(raw, list) or not raw or not all(isinstance(b, dict) for b in raw):
-        ctx.fail("body", "expected one or more [[body]] tables (an array of tables)")
     eps = 1e-6 * l0
     out: list[Body] = []
-    for i, braw in enumerate(raw):
+    for i, braw in enumerate(_array_of_tables(ctx, "body", raw)):
         path = f"body[{i}]"
         b = _table(ctx, path, braw, BODY_KEYS, dim)
         shape = b["shape"]
@@ -1030,15 +1026,20 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
     return tuple(out)
 
 
+def _array_of_tables(ctx: _Ctx, name: str, raw) -> list:
+    """The tables of a [[name]] array, [] if absent; anything else than one or more tables is refused."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list) or not raw or not all(isinstance(t, dict) for t in raw):
+        ctx.fail(name, f"expected one or more [[{name}]] tables (an array of tables)")
+    return raw
+
+
 def _probes(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, re_n: float) -> tuple[Probe, ...]:
     """The [[probe]] tables: names unique, points inside the tank (its walls' inner faces included)."""
-    if raw is None:
-        return ()
-    if not isinstance(raw, list) or not raw or not all(isinstance(p, dict) for p in raw):
-        ctx.fail("probe", "expected one or more [[probe]] tables (an array of tables)")
     eps = 1e-6 * l0
     out: list[Probe] = []
-    for i, praw in enumerate(raw):
+    for i, praw in enumerate(_array_of_tables(ctx, "probe", raw)):
         path = f"probe[{i}]"
         p = _table(ctx, path, praw, PROBE_KEYS, dim)
         for j, o in enumerate(out):

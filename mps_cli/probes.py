@@ -40,6 +40,7 @@ from numba import njit, prange
 from .case import Case
 from .jit import PRANGE
 from .operators import DUMMY, FLUID
+from .output.steplog import read_columns, rows_until
 
 FILE = "probes.csv"
 HEIGHT, PRESSURE = 0, 1
@@ -110,15 +111,13 @@ class ProbeLog:
     time in s) first drops the rows after it, as the force files do (bodies.ForceLog)."""
 
     def __init__(self, run_dir: Path, case: Case, resume_time: float | None = None):
-        from .bodies import _rows_until
-
         self.probes = Probes(case)
         self.path = Path(run_dir) / FILE
         columns = ("t", *self.probes.names)
         if resume_time is None or not self.path.is_file():
             self.path.write_text(",".join(columns) + "\n")
         else:
-            self.path.write_text("".join(_rows_until(self.path, resume_time, columns)))
+            self.path.write_text("".join(rows_until(self.path, resume_time, columns)))
         self.file = open(self.path, "a")
 
     def append(self, t: float, particles) -> None:
@@ -137,15 +136,4 @@ def read_probes(path: Path) -> dict[str, np.ndarray]:
     text = Path(path).read_text().splitlines()
     if not text or text[0].split(",")[0] != "t":
         raise ValueError(f"{path}: not a probe file (expected a header t,<probe names>)")
-    cols = text[0].split(",")
-    rows = []
-    for line in text[1:]:
-        parts = line.split(",")
-        if len(parts) != len(cols):
-            continue
-        try:
-            rows.append([float(x) for x in parts])
-        except ValueError:
-            continue
-    arr = np.array(rows, dtype=np.float64).reshape(-1, len(cols))
-    return {c: arr[:, k] for k, c in enumerate(cols)}
+    return read_columns(text[1:], text[0].split(","))
