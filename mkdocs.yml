@@ -43,6 +43,8 @@ nav:
       - hamada1998: validation/hamada1998.md
       - hamada1998_liquefied: validation/hamada1998-liquefied.md
       - SPHERIC Test 6 (moving square): validation/spheric-test6.md
+      - Three dimensions: validation/three-d.md
+      - SPHERIC Test 2 (3D dam break): validation/spheric-test2.md
   - Performance: performance.md
   - Known limitations: limitations.md
   - Changelog: changelog.md

@@ -8,7 +8,7 @@
 Runs cases/hamada1998.toml and cases/hamada1998_3d.toml at --spacing (both with --set particles.spacing) unless
 --no-run, then compares at the case's [postprocess] times (1.0, 1.5, 2.0 s) the lateral-spreading measures of
 `mps postprocess` (mps_cli/postprocess/lateral.py; in 3D on the centre slice): the displacement at A (relative
-difference) and the sand surface profile (mean and largest |z_3D - z_2D| over the bins where both have sand,
+difference; also that of the top-row particles across the whole 3D width) and the sand surface profile (mean and largest |z_3D - z_2D| over the bins where both have sand,
 and their mean relative to the 2D elevation). Target (issue "Three dimensions"): within 10%. Prints the wall
 time of each run (run.json). Exit status 1 if a run is missing.
 """
@@ -27,14 +27,23 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mps_cli.postprocess import lateral as lt  # noqa: E402
+from mps_cli.postprocess import surface as sf  # noqa: E402
 from mps_cli.postprocess.report import resolve_times  # noqa: E402
 from mps_cli.postprocess.rundir import load_run  # noqa: E402
 
 
 def analyse(run_dir: Path) -> tuple[dict, float]:
+    """The lateral measures of a run (lateral.analyse; in 3D on the centre slice), with "disp_a_width": the
+    displacement at A of the top-row particles across the whole width (3D; the same as disp_a in 2D)."""
     run = load_run(run_dir)
     cfg = lt.lateral_config(run)
-    return lt.analyse(run, cfg, resolve_times(run, None)), float(run.manifest.get("wall_seconds", float("nan")))
+    indices = resolve_times(run, None)
+    res = lt.analyse(run, cfg, indices)
+    p0 = run.position[0]
+    idx = sf.top_row(p0, run.material_mask(cfg.material), run.l0)
+    for m, i in zip(res["metrics"], indices):
+        m["disp_a_width"] = sf.displacement_at(p0, run.position[i], idx, cfg.x_a, cfg.a_window, cfg.flow_direction)
+    return res, float(run.manifest.get("wall_seconds", float("nan")))
 
 
 def main(argv=None) -> int:
@@ -57,17 +66,21 @@ def main(argv=None) -> int:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 1
     print(f"l0 = {a.spacing:g} m; wall time 2D {w2:.0f} s, 3D {w3:.0f} s")
-    print(f"{'t (s)':>6} {'disp A 2D':>10} {'disp A 3D':>10} {'rel':>7} {'profile |dz| mean':>18} {'max':>7} {'rel':>7}")
+    print(f"{'t (s)':>6} {'disp A 2D':>10} {'disp A 3D':>10} {'rel':>7} {'3D, width':>10} {'rel':>7} "
+          f"{'profile |dz| mean':>18} {'max':>7} {'rel':>7}")
     out = []
     for k, (m2, m3) in enumerate(zip(r2["metrics"], r3["metrics"])):
         z2, z3 = r2["profile"][k + 1], r3["profile"][k + 1]
         both = ~np.isnan(z2) & ~np.isnan(z3)
         dz = np.abs(z3[both] - z2[both])
         rel_a = m3["disp_a"] / m2["disp_a"] - 1.0
+        rel_w = m3["disp_a_width"] / m2["disp_a"] - 1.0
         rel_z = float(dz.mean() / np.abs(z2[both]).mean())
         out.append({"time": m2["time"], "disp_a_2d": m2["disp_a"], "disp_a_3d": m3["disp_a"], "disp_a_rel": rel_a,
+                    "disp_a_3d_width": m3["disp_a_width"], "disp_a_width_rel": rel_w,
                     "profile_dz_mean": float(dz.mean()), "profile_dz_max": float(dz.max()), "profile_rel": rel_z})
         print(f"{m2['time']:6.2f} {m2['disp_a']:10.4f} {m3['disp_a']:10.4f} {100 * rel_a:+6.1f}% "
+              f"{m3['disp_a_width']:10.4f} {100 * rel_w:+6.1f}% "
               f"{dz.mean():18.4f} {dz.max():7.4f} {100 * rel_z:6.1f}%")
     (a.out / f"comparison_{tag}.json").write_text(json.dumps({"spacing": a.spacing, "wall_2d_s": w2,
                                                               "wall_3d_s": w3, "times": out}, indent=2) + "\n")

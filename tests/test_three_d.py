@@ -230,3 +230,35 @@ def test_probe_table_errors(tmp_path):
     cyl = {"body": [{"name": "c", "shape": "cylinder", "centre": [0.1, 0.1, 0.1], "radius": 0.05}]}
     with pytest.raises(CaseError, match=r"body\[0\]\.shape"):
         load_case(_case_3d(tmp_path, "cyl", extra=cyl))
+
+
+# --------------------------------------------------------------------------
+# The command line in 3D
+# --------------------------------------------------------------------------
+def test_every_command_runs_a_3d_case(tmp_path):
+    """mps info / run / postprocess / animate / export / sweep --dry-run on a tiny 3D dam break with a box and
+    probes: exit 0, 3D points in the VTU files, the body and the probes in `mps info`, a centre-slice picture."""
+    import meshio
+    from click.testing import CliRunner
+
+    from mps_cli.cli import main
+
+    extra = {"body": [{"name": "box", "shape": "box", "min": [0.3, 0.05, 0.0], "max": [0.35, 0.15, 0.05]}],
+             "probe": [{"name": "h", "kind": "height", "position": [0.25, 0.1, 0.0]}]}
+    path = _case_3d(tmp_path, "cli3d", l0=0.025, water=(0.1, 0.2, 0.2), tank=(0.4, 0.2, 0.25), end=0.05,
+                    extra=extra)
+    r = CliRunner()
+    res = r.invoke(main, ["info", str(path)])
+    assert res.exit_code == 0 and "(3D)" in res.output and "body box" in res.output and "probes: 1" in res.output
+    out = tmp_path / "run"
+    res = r.invoke(main, ["run", str(path), "--out", str(out), "-q", "--set", "output.vtu=false"])
+    assert res.exit_code == 0, res.output
+    assert r.invoke(main, ["postprocess", str(out)]).exit_code == 0
+    assert list((out / "post").glob("particles_t*_material.png")) and (out / "post" / "forces_box.png").is_file()
+    assert r.invoke(main, ["animate", str(out)]).exit_code == 0
+    assert r.invoke(main, ["export", str(out), "--vtu"]).exit_code == 0
+    mesh = meshio.read(sorted((out / "vtu").glob("*.vtu"))[-1])
+    assert mesh.points.shape[1] == 3 and np.ptp(mesh.points[:, 1]) > 0.2  # y spans the tank and its walls
+    res = r.invoke(main, ["sweep", str(path), "--param", "particles.spacing=0.025,0.05", "--dry-run",
+                          "-o", str(tmp_path / "sw")])
+    assert res.exit_code == 0, res.output
