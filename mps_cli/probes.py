@@ -22,8 +22,9 @@ local and, for a sensor on a wall face, takes the wall's first row (l0 / 2 behin
 row (l0 / 2 in front) with the same horizontal offsets, so a pressure that varies linearly across the face is read
 at the face itself; a wider radius reads it at the neighbours' centroid (R = 2.1 l0: 1.3% low on the floor of a
 hydrostatic tank, where the fluid rows reach further than the single wall row). A first-order (moving least
-squares) fit corrects that bias but, over the impact on a wall, halved the peak at l0 = 0.05 m (a linear fit
-across the kink of the pressure at the wall).
+squares) fit over 2.1 l0 removes that bias too, but fits a line across the kink of the pressure at a wall during an
+impact: on SPHERIC Test 2 at l0 = 0.05 m it read P1's peak 45% below the 2.1 l0 mean (the 1.5 l0 mean: 35% below;
+at that spacing the peak is not resolved, tests/test_spheric3d.py).
 
 Output: ``probes.csv`` in the run directory, a header ``t,<name>,...`` then one row per step, flushed at every
 snapshot; a resumed run continues it without a duplicated or missing row (:class:`ProbeLog`).

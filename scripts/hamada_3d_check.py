@@ -3,6 +3,7 @@
 
     python scripts/hamada_3d_check.py                       # l0 = 0.02 m, runs both into runs/hamada_3d_check/
     python scripts/hamada_3d_check.py --spacing 0.01        # the shipped spacing (140k particles in 3D: hours here)
+    python scripts/hamada_3d_check.py --width 0.3           # the slab 0.3 m wide instead of the case's 0.1 m
     python scripts/hamada_3d_check.py --no-run              # analyse the runs already there
 
 Runs cases/hamada1998.toml and cases/hamada1998_3d.toml at --spacing (both with --set particles.spacing) unless
@@ -50,16 +51,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--spacing", type=float, default=0.02, help="l0 (m) of both runs (default 0.02)")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "hamada_3d_check", help="parent of the two runs")
+    ap.add_argument("--width", type=float, default=None, help="width of the 3D slab (m; default the case's 0.1)")
     ap.add_argument("--no-run", action="store_true", help="analyse existing runs only")
     a = ap.parse_args(argv)
     tag = f"l0_{a.spacing:g}"
-    dirs = {"2D": a.out / f"2d_{tag}", "3D": a.out / f"3d_{tag}"}
+    wide = [] if a.width is None else [  # the y extent of the three blocks and the tank
+        "--set", f"fluid[0].max=[0.3, {a.width}, 0.45]", "--set", f"fluid[1].max=[1.7, {a.width}, 0.3]",
+        "--set", f"fluid[2].max=[1.7, {a.width}, 0.45]", "--set", f"tank.max=[1.7, {a.width}, 0.5]"]
+    dirs = {"2D": a.out / f"2d_{tag}", "3D": a.out / (f"3d_{tag}" if a.width is None else f"3d_wide{a.width:g}_{tag}")}
     cases = {"2D": ROOT / "cases" / "hamada1998.toml", "3D": ROOT / "cases" / "hamada1998_3d.toml"}
     if not a.no_run:
         for k in ("2D", "3D"):
             subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(cases[k]), "--out", str(dirs[k]),
                             "--overwrite", "-q", "--set", f"particles.spacing={a.spacing}",
-                            "--set", "output.vtu=false"], check=True, cwd=ROOT)
+                            "--set", "output.vtu=false", *(wide if k == "3D" else [])], check=True, cwd=ROOT)
     try:
         (r2, w2), (r3, w3) = analyse(dirs["2D"]), analyse(dirs["3D"])
     except Exception as exc:  # noqa: BLE001 - a missing or unreadable run: one line
@@ -82,9 +87,10 @@ def main(argv=None) -> int:
         print(f"{m2['time']:6.2f} {m2['disp_a']:10.4f} {m3['disp_a']:10.4f} {100 * rel_a:+6.1f}% "
               f"{m3['disp_a_width']:10.4f} {100 * rel_w:+6.1f}% "
               f"{dz.mean():18.4f} {dz.max():7.4f} {100 * rel_z:6.1f}%")
-    (a.out / f"comparison_{tag}.json").write_text(json.dumps({"spacing": a.spacing, "wall_2d_s": w2,
+    table = a.out / f"comparison_{dirs['3D'].name}.json"
+    table.write_text(json.dumps({"spacing": a.spacing, "wall_2d_s": w2,
                                                               "wall_3d_s": w3, "times": out}, indent=2) + "\n")
-    print(f"table: {a.out / f'comparison_{tag}.json'}")
+    print(f"table: {table}")
     return 0
 
 

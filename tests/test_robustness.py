@@ -126,7 +126,8 @@ BAD = {
     "negative_viscosity": (_sets("materials.water.kinematic_viscosity=-1e-6"), ["materials.water.kinematic_viscosity", ">= 0"]),
     "gravity_3d_in_2d": (_sets("physics.gravity=[0.0, 0.0, -9.81]"), ["physics.gravity", "2 numbers"]),
     "gravity_not_numbers": (_sets('physics.gravity=["down", -9.81]'), ["physics.gravity", "2 numbers"]),
-    "dimension_3": (_sets("case.dimension=3"), ["case.dimension", "allowed: 2"]),
+    "dimension_4": (_sets("case.dimension=4"), ["case.dimension", "2 or 3"]),
+    "dimension_3_with_2d_vectors": (_sets("case.dimension=3"), ["physics.gravity", "3 numbers"]),
     "bad_case_name": (_sets('case.name="../elsewhere"'), ["case.name", "file name"]),
     "relaxation_range": (_sets("solver.relaxation=2.0"), ["solver.relaxation", "[0.0, 1.0]"]),
     # geometry

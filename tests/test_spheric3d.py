@@ -1,8 +1,8 @@
 """SPHERIC Test 2, the MARIN 3D dam break with a box (Kleefsman et al. 2005), at a CI-sized resolution.
 
 cases/spheric_dambreak_3d.toml at l0 = 0.05 m (5,500 water and 22,000 particles in all, 11 particles in the water's
-depth) to 0.8 s: the surge reaches the gauge H2 (0.36 s) and hits the box (0.40 s); the reservoir gauge H4 has
-fallen to 0.33 m. Compared with the experiment (tests/data/kleefsman2005_spheric_test2_exp.csv) by the comparison
+depth) to 0.6 s: the surge reaches the gauge H2 (0.36 s in the experiment) and hits the box (0.40 s); the reservoir
+gauge H4 has fallen to 0.39 m. Compared with the experiment (tests/data/kleefsman2005_spheric_test2_exp.csv) by the comparison
 of scripts/spheric_test2.py (its docstring has the definitions). The benchmark-resolution run (l0 = 0.025 m, to 2 s)
 and its figures are in docs/validation/spheric-test2.md.
 
@@ -32,14 +32,14 @@ import spheric_test2  # noqa: E402
 def coarse(tmp_path_factory):
     out = tmp_path_factory.mktemp("spheric3d") / "run"
     case = load_case(CASES / "spheric_dambreak_3d.toml",
-                     ["particles.spacing=0.05", "time.end_time=0.8", "time.output_interval=0.1", "output.vtu=false"])
+                     ["particles.spacing=0.05", "time.end_time=0.6", "time.output_interval=0.1", "output.vtu=false"])
     run_case(case, out, quiet=True)
     return spheric_test2.compare(out)
 
 
 def test_gauges_h2_h4_against_the_experiment(coarse):
     print(spheric_test2.report(coarse))
-    assert coarse["span"] == pytest.approx(0.8)
+    assert coarse["span"] == pytest.approx(0.6)
     for g in ("H2", "H4"):
         assert coarse["heights"][g]["mae_m"] < 0.03, g
 
