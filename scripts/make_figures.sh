@@ -18,6 +18,9 @@
 #                on 2 cores) -> hamada1998_convergence.png, hamada1998_convergence_table.txt
 #   spheric      cases/spheric_test6.toml to 8 s (scripts/spheric_test6.py) -> spheric_test6_drag.png,
 #                spheric_test6_table.txt
+#   spheric3d    cases/spheric_dambreak_3d.toml to 2 s, 104k particles (scripts/spheric_test2.py; about 50 min on
+#                2 cores) -> spheric_test2.png, spheric_test2_table.txt, spheric_test2_particles_t0.5.png
+#   three_d      scripts/hamada_3d_check.py at l0 = 0.02 m, 0.1 and 0.3 m wide -> hamada1998_3d_table.txt
 # Every image the README and docs/ show, one per line (tests/test_docs.py checks the docs show no other):
 # FIGURE dambreak_front.png
 # FIGURE hamada1998_particles_t1.0.png
@@ -31,12 +34,14 @@
 # FIGURE liquefied_tradeoff.png
 # FIGURE spheric_test6_drag.png
 # FIGURE hamada1998_convergence.png
+# FIGURE spheric_test2.png
+# FIGURE spheric_test2_particles_t0.5.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}
 PY=${PYTHON:-python}
 RUNS=${1:-runs/figures}
-ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff convergence spheric}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff convergence spheric spheric3d three_d}
 FIG=docs/figures
 TIMES=$FIG/make_figures_times.txt
 mkdir -p "$RUNS" "$FIG"
@@ -90,8 +95,22 @@ if want spheric; then
   "$PY" scripts/spheric_test6.py "$RUNS/spheric_test6" --figure "$FIG/spheric_test6_drag.png" | tee "$FIG/spheric_test6_table.txt"
   stamp spheric "$t0"
 fi
+if want spheric3d; then
+  t0=$(date +%s)
+  "$MPS" run cases/spheric_dambreak_3d.toml --out "$RUNS/spheric_dambreak_3d" --overwrite -q
+  "$PY" scripts/spheric_test2.py "$RUNS/spheric_dambreak_3d" --figure "$FIG/spheric_test2.png" | tee "$FIG/spheric_test2_table.txt"
+  "$MPS" postprocess "$RUNS/spheric_dambreak_3d" --times 0.5 > /dev/null
+  cp "$RUNS/spheric_dambreak_3d/post/particles_t0.5_material.png" "$FIG/spheric_test2_particles_t0.5.png"
+  stamp spheric3d "$t0"
+fi
+if want three_d; then
+  t0=$(date +%s)
+  { "$PY" scripts/hamada_3d_check.py --out "$RUNS/hamada_3d_check"
+    "$PY" scripts/hamada_3d_check.py --out "$RUNS/hamada_3d_check" --width 0.3; } | tee "$FIG/hamada1998_3d_table.txt"
+  stamp three_d "$t0"
+fi
 stamp "all ($ONLY)" "$t_all"
-if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff convergence spheric" ]]; then
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff convergence spheric spheric3d three_d" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
 fi
 echo "figures in $FIG/ (runs in $RUNS/)"
