@@ -16,7 +16,7 @@ from .stepper import Constants
 # Measured peak resident memory per particle (bytes), neighbour list, matrix and work arrays included, plus the
 # interpreter and numba. 3D has 3 to 4 times the neighbours of 2D (32 vs 12 within 2.1 l0, 122 vs 28 within
 # 3.1 l0): longer neighbour lists and Laplacian rows (the 3D figure: scripts/bench.py, docs/performance.md).
-BYTES_PER_PARTICLE = {2: 2500, 3: 4000}
+BYTES_PER_PARTICLE = {2: 2500, 3: 5000}  # 3D measured: 3.9 kB (SPHERIC Test 2, 104k), 4.7 kB (1M dam break)
 BASE_BYTES = 250e6
 
 

@@ -7,7 +7,7 @@ of scripts/spheric_test2.py (its docstring has the definitions). The benchmark-r
 and its figures are in docs/validation/spheric-test2.md.
 
 Bounds at this resolution (looser than the issue's targets for the benchmark run, where stated): the gauges H2 and
-H4 within 0.03 m mean absolute error (the target itself; measured 0.007 and 0.005 m); the impact on P1 (z = 0.021
+H4 within 0.03 m mean absolute error (the target itself; measured 0.0066 and 0.0048 m); the impact on P1 (z = 0.021
 m) arrives within 0.08 s of the measured one (target 0.02 s: at l0 = 0.05 m the front is a particle layer 5 cm
 thick and arrives late; measured +0.063 s) and its peak is at least half the measured one (measured -37%). The
 peak is not resolved at this spacing: the sensor lies below the first particle row's centre, and the estimate

@@ -77,7 +77,7 @@ def tank3d(tmp_path_factory):
 def test_3d_hydrostatic_pressure_follows_the_depth_and_the_water_stays_still(tank3d):
     """The hydrostatic law at a point: the time-mean pressure at the floor's centre (0.5-1.5 s) within 2% of
     rho g h, h the depth of water above it read by the height probe there (issue "Three dimensions": bottom pressure
-    within 2% of the weight above; measured -0.05%). And the 2D test's bounds on stillness after 0.5 s: no particle
+    within 2% of the weight above; measured -0.2%). And the 2D test's bounds on stillness after 0.5 s: no particle
     leaves the tank, rms speed below 3% and every particle below 10% of sqrt(g H)."""
     means, run = tank3d
     centre, h = means["p22"], means["h_mid"]
@@ -98,7 +98,7 @@ def test_3d_hydrostatic_pressure_follows_the_depth_and_the_water_stays_still(tan
 
 def test_3d_floor_carries_the_weight(tank3d):
     """The floor carries the weight: the mean of the 5 x 5 floor probes within 2% of rho g H, H = N l0^3 / A = 0.3 m
-    by construction (the weight of the water per floor area; issue "Three dimensions"). Measured 0.984: the column
+    by construction (the weight of the water per floor area; issue "Three dimensions"). Measured 0.988: the column
     settles by a fraction of l0, more at the centre than at the walls (the centre probe reads h = 0.294 m); at
     l0 = 0.025 m (8 across) it was 0.973."""
     means, _ = tank3d
