@@ -255,6 +255,27 @@ def test_buoyancy_of_a_submerged_body_is_archimedes(shape):
     assert np.abs(fv).max() < 1e-3 * buoyancy  # still water: no viscous force
 
 
+def test_a_box_on_the_floor_carries_the_water_above_it():
+    """A fixed 0.2 m x 0.12 m box standing on the floor of the still tank (it touches the tank, so its force keeps
+    the pressure level: bodies.touches_tank): the pressure force is the weight of the water above its top face,
+    rho g (H - h) w downwards (no water under it), no net x force. Tolerance 5%, as the buoyancy test above (the
+    same noise and scheme), at l0 = 0.01 m, to 1.5 s: measured -1.1%. At l0 = 0.02 m it is -4.95%: the fluid next to
+    the foot of each side face has body particles above it and none below, so the side pressure there pushes the box
+    up; that corner term shrinks with l0. (Before bodies.touches_tank the body's mean pressure was taken out here
+    too, which is wrong for a body the fluid does not surround.)"""
+    raw = copy.deepcopy(ARCHIMEDES)
+    raw["particles"]["spacing"] = 0.01
+    raw["time"]["end_time"] = 1.5
+    raw["body"] = [{"name": "box", "shape": "box", "min": [0.2, 0.0], "max": [0.4, 0.12]}]
+    case = parse_case(raw, "box on the floor")
+    fp, fv, _ = _record(case, 0.5)["box"]
+    weight = -1000.0 * 9.81 * (0.46 - 0.12) * 0.2  # N/m, the water column above the top face
+    print(f"\nbox on the floor: {fp[:, 1].mean():.2f} N/m vs -rho g (H - h) w = {weight:.2f} N/m "
+          f"({fp[:, 1].mean() / weight - 1:+.2%}); x {fp[:, 0].mean():.3f} N/m")
+    assert fp[:, 1].mean() == pytest.approx(weight, rel=0.05)
+    assert abs(fp[:, 0].mean()) < 0.01 * abs(weight)
+
+
 def couette_case(scheme: str, end_time: float) -> dict:
     """Two plates 1.0 m long, 0.05 m thick, moving at +-U = 0.01 m/s in a closed box, gaps h = 0.1 m between the
     floor, the plates and the lid. The displacements of the plates cancel, so no pressure gradient drives a flow:
