@@ -207,6 +207,7 @@ class TimeConfig:
     courant: float  # dt <= courant * l0 / max|u|
     diffusion_number: float  # dt <= diffusion_number * lambda / (2 d nu_max)
     output_interval: float  # s
+    courant_speed: str = "flow_and_wave"  # the speed of the Courant limit: max|u| + sqrt(g H), or max|u| ("flow")
 
 
 @dataclass(frozen=True)
@@ -311,6 +312,7 @@ def in_range(lo, hi):
 
 
 LINEAR_SOLVERS = ("cg", "amg", "bicgstab", "direct")
+COURANT_SPEEDS = ("flow_and_wave", "flow")
 PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
@@ -350,6 +352,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "adaptive": Key("bool", False, doc="take the largest step <= time.step within the Courant and explicit-"
                         "viscosity limits"),
         "courant": Key("float", 0.2, in_range(1e-6, 1.0), doc="Courant number: dt <= courant l0 / max|u|"),
+        "courant_speed": Key("choice", "flow_and_wave", choices=COURANT_SPEEDS,
+                             doc="the speed of the adaptive Courant limit: flow_and_wave, max|u| + sqrt(g H) (the "
+                                 "gravity-wave speed over the fluid height); flow, max|u| alone (the classic MPS "
+                                 "limit; docs/performance.md)"),
         "diffusion_number": Key("float", 0.5, in_range(1e-6, 1.0),
                                 doc="explicit viscosity limit: dt <= diffusion_number lambda / (2 d nu_max)"),
         "output_interval": Key("float", REQUIRED, positive, unit="s",

@@ -168,13 +168,14 @@ class Simulation:
         self.speed_limit = 50.0 * reference_speed(case)
         # gravity-wave speed sqrt(g H): the free surface is explicit in time, so the Courant
         # condition must hold for surface waves too, not only for the flow speed
-        self.wave_speed = wave_speed(case)
+        self.wave_speed = wave_speed(case) if case.time.courant_speed == "flow_and_wave" else 0.0
         # the fastest a rigid body moves (m/s): the Courant condition holds for its particles too (bodies.py)
         self.body_speed = 0.0 if self.stepper.bodies is None else self.stepper.bodies.max_speed
 
     def stable_dt(self, speed: float) -> float:
-        """Largest time step (s) allowed now: dt <= courant l0 / (max|u| + sqrt(g H)) and, with the explicit
-        viscous scheme, the viscous limit; max|u| is at least the fastest speed of a body's motion table."""
+        """Largest time step (s) allowed now: dt <= courant l0 / (max|u| + sqrt(g H)) (without sqrt(g H) with
+        time.courant_speed = "flow") and, with the explicit viscous scheme, the viscous limit; max|u| is at least the
+        fastest speed of a body's motion table."""
         tm = self.case.time
         if not tm.adaptive:
             return tm.step

@@ -470,3 +470,23 @@ def test_resume_from_an_interrupted_snapshot_is_exact(tmp_path, monkeypatch):
     assert set(a) <= set(b) and 0.017 in b
     for t in a:
         assert np.array_equal(a[t]["position"], b[t]["position"]), t
+
+
+def test_courant_speed_flow_drops_the_gravity_wave_speed():
+    """time.courant_speed = "flow": the adaptive Courant limit counts the flow speed alone (the classic MPS limit);
+    the default adds sqrt(g H) over the fluid height (simulation.Simulation.stable_dt)."""
+    import math
+
+    from mps_cli.simulation import Simulation
+    from mps_cli.stepper import Constants
+
+    over = ["time.adaptive=true", "time.step=0.01"]
+    wave = load_case(CASES / "hamada1998.toml", over)
+    flow = load_case(CASES / "hamada1998.toml", over + ['time.courant_speed="flow"'])
+    sw, sf = (Simulation(c, build_particles(c)) for c in (wave, flow))
+    c = Constants.from_case(wave)
+    assert sw.wave_speed == pytest.approx(math.sqrt(9.8 * 0.45)) and sf.wave_speed == 0.0
+    u = 0.5  # m/s, the fastest particle
+    assert sw.stable_dt(u) == pytest.approx(min(c.courant_dt_limit(u + sw.wave_speed, 0.2), c.viscous_dt_limit(0.01, 0.5)))
+    assert sf.stable_dt(u) == pytest.approx(min(c.courant_dt_limit(u, 0.2), c.viscous_dt_limit(0.01, 0.5)))
+    assert sf.stable_dt(u) > sw.stable_dt(u)
