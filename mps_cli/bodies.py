@@ -276,11 +276,7 @@ class Bodies:
 
 def touches_tank(body, tank, l0: float) -> bool:
     """Does the body's outline at t = 0 come within l0/2 of a face of the tank (a box standing on the floor)?"""
-    if body.shape == "box":
-        lo, hi = body.min, body.max
-    else:
-        lo = [c - body.radius for c in body.centre]
-        hi = [c + body.radius for c in body.centre]
+    lo, hi = body.bounds()
     return any(a - t0 < 0.5 * l0 or t1 - b < 0.5 * l0 for a, b, t0, t1 in zip(lo, hi, tank.min, tank.max))
 
 

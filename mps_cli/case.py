@@ -756,7 +756,7 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     warnings: list[str] = []
     bodies = _bodies(ctx, raw.get("body"), dim, t["particles"]["spacing"], tank, blocks, sv["re_number_density"],
                      tm["end_time"], warnings)
-    probes = _probes(ctx, raw.get("probe"), dim, t["particles"]["spacing"], tank, sv["re_number_density"])
+    probes = _probes(ctx, raw.get("probe"), dim, t["particles"]["spacing"], tank)
     postprocess = _postprocess(ctx, raw.get("postprocess"), names, tank, tm["end_time"], dim, warnings)
     reference = _reference(ctx, raw.get("reference"), dim)
 
@@ -1041,7 +1041,7 @@ def _array_of_tables(ctx: _Ctx, name: str, raw) -> list:
     return raw
 
 
-def _probes(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, re_n: float) -> tuple[Probe, ...]:
+def _probes(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank) -> tuple[Probe, ...]:
     """The [[probe]] tables: names unique, points inside the tank (its walls' inner faces included)."""
     eps = 1e-6 * l0
     out: list[Probe] = []

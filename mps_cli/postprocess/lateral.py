@@ -110,11 +110,12 @@ def reference_value(reference: dict, quantity: str, t: float) -> tuple[float | N
 
 
 def centre_slice(run: Run, p: np.ndarray, half: float) -> np.ndarray:
-    """(N,) bool: in 3D the particles within `half` (m) of the tank's mid-plane across the flow (y); in 2D all."""
+    """(...) bool of positions p (..., dim) m: in 3D the particles within `half` (m) of the tank's mid-plane across
+    the flow (y); in 2D all."""
     if run.case.dimension == 2:
-        return np.ones(len(p), dtype=bool)
+        return np.ones(p.shape[:-1], dtype=bool)
     tk = run.case.tank
-    return np.abs(p[:, 1] - 0.5 * (tk.min[1] + tk.max[1])) <= half + 1e-9 * run.l0
+    return np.abs(p[..., 1] - 0.5 * (tk.min[1] + tk.max[1])) <= half + 1e-9 * run.l0
 
 
 def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:

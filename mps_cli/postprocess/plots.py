@@ -11,7 +11,7 @@ from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
 
 from .front import DAMBREAK_REFERENCES, reference_curve
-from .lateral import LateralConfig, experiment_curve
+from .lateral import LateralConfig, centre_slice, experiment_curve
 
 MATERIAL_COLOURS = {"sand": "#c89b5a", "water": "#4a90d9"}
 OTHER_COLOURS = ["#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e"]
@@ -106,10 +106,8 @@ def view(run, p: np.ndarray) -> np.ndarray:
     (x, z) of the slice within l0/2 of the tank's mid-plane across the flow (y), the particles off it NaN (not drawn)."""
     if p.shape[-1] == 2:
         return p[..., :2]
-    tk = run.case.tank
-    mid = 0.5 * (tk.min[1] + tk.max[1])
     out = p[..., [0, 2]].copy()
-    out[np.abs(p[..., 1] - mid) > 0.5 * run.l0] = np.nan
+    out[~centre_slice(run, p, 0.5 * run.l0)] = np.nan
     return out
 
 
