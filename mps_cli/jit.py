@@ -13,9 +13,18 @@ so the options are chosen for compile time as well as run time (docs/performance
   A ``ParallelOptions`` instance, not a dict: numba consumes (pops) a dict
   the first time it compiles, so a shared dict, or a second type
   specialisation, would silently fall back to ``parallel=True``.
+
+* The wait policy of the worker threads (spin or sleep between parallel
+  regions) is chosen on import, from how busy the machine is (threads.py).
 """
 
 from __future__ import annotations
+
+from . import threads
+
+# Every kernel module imports this one, so the workers' wait policy is chosen here, before the
+# first parallel kernel starts numba's threads (threads.py).
+threads.choose()
 
 try:
     from numba.core.cpu_options import ParallelOptions

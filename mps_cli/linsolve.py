@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 
 import numpy as np
 import scipy.sparse as sp
@@ -27,25 +26,6 @@ from numba import njit, prange
 from threadpoolctl import threadpool_limits
 
 from .jit import PRANGE
-
-
-# The solvers launch some 60 short parallel regions per time step (5 per AMG iteration). libgomp's
-# default wait policy spins between regions: best on an idle machine (dam break 7k, 2 threads, load
-# ~1.5 on 2 cores: about 3 ms per step faster than passive), but 10-25x slower where the cores are busy
-# with other processes (load 3-5 on 2 cores: 50-280 ms per step spinning, 11-13 ms passive, 9-10
-# ms on one thread). So the workers wait passively when the machine is already fully loaded as
-# the run starts. libgomp reads the policy when numba first starts its threads, so this must run
-# before the first parallel kernel; an explicit OMP_WAIT_POLICY is always kept.
-def _wait_policy_for_load():
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):  # no load average on this platform
-        return
-    if load >= (os.cpu_count() or 1):
-        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-
-_wait_policy_for_load()
 
 # Internal kernels (called from numba code only) carry no Python or C wrappers: each wrapper is
 # compiled too, and the cold-cache compile time of the solvers is what `mps run` waits for first.
