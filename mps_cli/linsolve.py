@@ -34,26 +34,47 @@ _INTERNAL = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 @njit(cache=True, parallel=PRANGE)
 def _csr_axpy(ptr, idx, val, sign, x, y, out):
-    """out = y + sign A x for sign = 1 or -1 (out may be y): every SpMV of the solvers.
+    """out = y + sign A x, column by column of the (n, k) arrays (out may be y): every SpMV of the solvers.
 
     sign * a * x is exactly -(a * x) for sign = -1, so ``y - A x`` comes out as
-    the plain ``s -= a * x`` loop would give it, bit for bit. The one parallel
-    kernel of the AMG solver: each parallel kernel costs about half a second of
-    compilation, and the vector operations are cheaper than a parallel launch.
+    the plain ``s -= a * x`` loop would give it, bit for bit, and each column
+    is summed in the same order whatever k is. The columns are the right-hand
+    sides solved together (the velocity components of the viscous solve share
+    one matrix): each row's indices and values are loaded once for all of
+    them. The one parallel kernel of the AMG solver: each parallel kernel costs
+    about half a second of compilation, and the vector operations are cheaper
+    than a parallel launch.
     """
+    k = out.shape[1]
     for i in prange(out.shape[0]):
-        s = y[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            s += sign * val[k] * x[idx[k]]
-        out[i] = s
-
-
-@njit(**_INTERNAL)
-def _dot(a, b):
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
+        if k == 1:  # the pressure and consolidation solves
+            s = y[i, 0]
+            for q in range(ptr[i], ptr[i + 1]):
+                s += sign * val[q] * x[idx[q], 0]
+            out[i, 0] = s
+        elif k == 2:  # the 2D velocity components: one pass over the row for both sums
+            s0, s1 = y[i, 0], y[i, 1]
+            for q in range(ptr[i], ptr[i + 1]):
+                a = sign * val[q]
+                j = idx[q]
+                s0 += a * x[j, 0]
+                s1 += a * x[j, 1]
+            out[i, 0], out[i, 1] = s0, s1
+        elif k == 3:  # the 3D velocity components
+            s0, s1, s2 = y[i, 0], y[i, 1], y[i, 2]
+            for q in range(ptr[i], ptr[i + 1]):
+                a = sign * val[q]
+                j = idx[q]
+                s0 += a * x[j, 0]
+                s1 += a * x[j, 1]
+                s2 += a * x[j, 2]
+            out[i, 0], out[i, 1], out[i, 2] = s0, s1, s2
+        else:
+            for c in range(k):
+                s = y[i, c]
+                for q in range(ptr[i], ptr[i + 1]):
+                    s += sign * val[q] * x[idx[q], c]
+                out[i, c] = s
 
 
 # The Jacobi-CG keeps its parallel reductions (the AMG solver's are serial): a prange sum rounds
@@ -102,9 +123,9 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
     bnorm = math.sqrt(_dot_parallel(b, b))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
-    zero = np.zeros(n)
+    zero = np.zeros((n, 1))
     r = np.empty(n)
-    _csr_axpy(indptr, cols, vals, 1.0, x, zero, r)
+    _csr_axpy(indptr, cols, vals, 1.0, x.reshape((n, 1)), zero, r.reshape((n, 1)))
     for i in range(n):
         r[i] = b[i] - r[i]
     z = r * inv_diag
@@ -114,7 +135,7 @@ def pcg_jacobi(indptr, cols, vals, b, x0, tol, maxiter):
     res = math.sqrt(_dot_parallel(r, r)) / bnorm
     it = 0
     while res > tol and it < maxiter:
-        _csr_axpy(indptr, cols, vals, 1.0, p, zero, ap)
+        _csr_axpy(indptr, cols, vals, 1.0, p.reshape((n, 1)), zero, ap.reshape((n, 1)))
         alpha = rz / _dot_parallel(p, ap)
         rz_new, rr = _update_xr(x, r, z, p, ap, alpha, inv_diag)
         _update_p(p, z, rz_new / rz)
@@ -148,6 +169,13 @@ class LinearSolver:
     def solve(self, A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, int, float]:
         raise NotImplementedError
 
+    def solve_columns(self, A: sp.csr_matrix, B: np.ndarray, X0: np.ndarray):
+        """The k columns of B (m, k) with one matrix: (X (m, k), iterations (k,), residuals (k,)). One solve per
+        column here; the AMG solver does them together (one pass over the matrix for all columns)."""
+        out = [self.solve(A, np.ascontiguousarray(B[:, c]), np.ascontiguousarray(X0[:, c])) for c in range(B.shape[1])]
+        return (np.column_stack([o[0] for o in out]), np.array([o[1] for o in out], dtype=np.int64),
+                np.array([o[2] for o in out]))
+
     def reset(self) -> None:
         """Forget any state carried from solve to solve (a resumed run starts from here)."""
 
@@ -171,29 +199,53 @@ class JacobiCG(LinearSolver):
 # weighted-Jacobi smoother so every sweep is a parallel SpMV (_csr_axpy). pyamg's own
 # cycle is serial Gauss-Seidel driven from Python, about 1.5 ms per cycle at
 # 8k unknowns; this one is several times cheaper (see docs/performance.md).
+# Every vector is (n, k): k right-hand sides with one matrix (k = 1 for the pressure, the velocity
+# components of the implicit viscous solve), each with its own CG recurrence.
 # ---------------------------------------------------------------------------
 
 
 @njit(**_INTERNAL)
+def _flat(a):
+    """The (n, k) C-contiguous array `a` as a 1D view of n k entries (row-major): elementwise loops on it run as the
+    plain 1D loops of a single right-hand side (k = 1: the pressure solve) and vectorise."""
+    return a.reshape(a.shape[0] * a.shape[1])
+
+
+@njit(**_INTERNAL)
 def _jacobi_from_zero(inv_d, omega, b, x):
-    """x = omega D^-1 b: one Jacobi sweep from x = 0."""
-    for i in range(b.shape[0]):
-        x[i] = omega * inv_d[i] * b[i]
+    """x = omega D^-1 b: one Jacobi sweep from x = 0 ((n, k) columns)."""
+    k = b.shape[1]
+    if k == 1:
+        bf, xf = _flat(b), _flat(x)
+        for i in range(bf.shape[0]):
+            xf[i] = omega * inv_d[i] * bf[i]
+    else:
+        for i in range(b.shape[0]):
+            for c in range(k):
+                x[i, c] = omega * inv_d[i] * b[i, c]
 
 
 @njit(**_INTERNAL)
 def _jacobi_sweep(ptr, idx, val, inv_d, omega, b, x, r):
     """x <- x + omega D^-1 (b - A x), with r = b - A x as scratch."""
     _csr_axpy(ptr, idx, val, -1.0, x, b, r)
-    for i in range(x.shape[0]):
-        x[i] = x[i] + omega * inv_d[i] * r[i]
+    k = x.shape[1]
+    if k == 1:
+        xf, rf = _flat(x), _flat(r)
+        for i in range(xf.shape[0]):
+            xf[i] = xf[i] + omega * inv_d[i] * rf[i]
+    else:
+        for i in range(x.shape[0]):
+            for c in range(k):
+                x[i, c] = x[i, c] + omega * inv_d[i] * r[i, c]
 
 
 @njit(**_INTERNAL)
 def _copy(src, dst):
     """dst[:] = src, as a loop (a slice assignment drags numba's broadcast-error formatting into the cycle)."""
-    for i in range(dst.shape[0]):
-        dst[i] = src[i]
+    sf, df = _flat(src), _flat(dst)
+    for i in range(df.shape[0]):
+        df[i] = sf[i]
 
 
 @njit(**_INTERNAL)
@@ -216,12 +268,13 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
             p_ptr, p_po, p_idx, p_val, p_no,
             r_ptr, r_po, r_idx, r_val, r_no,
             coarse_inv, sweeps, bv, xv, rv, zero, b0, z0):
-    """z0 = M^-1 b0 by one V-cycle: `sweeps` Jacobi sweeps down and up, exact coarsest solve.
+    """z0 = M^-1 b0 by one V-cycle, for each of the k columns of b0 (m, k): `sweeps` Jacobi sweeps down and
+    up, exact coarsest solve.
 
     Level 0 is the current matrix (f_*); the coarser levels come from the last
     setup. With equal pre- and post-smoothing the cycle is symmetric, so it is
     a valid preconditioner for conjugate gradients. `zero` holds zeros (at
-    least n[1] of them).
+    least n[1] rows of k).
     """
     nl = n.shape[0]
     _copy(b0, bv[vo[0]: vo[0] + n[0]])
@@ -241,10 +294,11 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     bc = bv[vo[lc]: vo[lc] + n[lc]]
     xc = xv[vo[lc]: vo[lc] + n[lc]]
     for i in range(n[lc]):  # dense coarsest solve (a plain loop: no BLAS threads in the cycle)
-        acc = 0.0
-        for j in range(n[lc]):
-            acc += coarse_inv[i, j] * bc[j]
-        xc[i] = acc
+        for c in range(bc.shape[1]):
+            acc = 0.0
+            for j in range(n[lc]):
+                acc += coarse_inv[i, j] * bc[j, c]
+            xc[i, c] = acc
     for l in range(nl - 2, -1, -1):
         b = bv[vo[l]: vo[l] + n[l]]
         x = xv[vo[l]: vo[l] + n[l]]
@@ -258,62 +312,113 @@ def _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d,
     _copy(xv[vo[0]: vo[0] + n[0]], z0)
 
 
+@njit(**_INTERNAL)
+def _dot(a, b, c):
+    """Column c of a . b (serial: the same rounding on any thread count)."""
+    s = 0.0
+    if a.shape[1] == 1:
+        af, bf = _flat(a), _flat(b)
+        for i in range(af.shape[0]):
+            s += af[i] * bf[i]
+    else:
+        for i in range(a.shape[0]):
+            s += a[i, c] * b[i, c]
+    return s
+
+
+@njit(**_INTERNAL)
+def _update_direction(p, z, beta, c):
+    """Column c: p = z + beta p."""
+    if p.shape[1] == 1:
+        pf, zf = _flat(p), _flat(z)
+        for i in range(pf.shape[0]):
+            pf[i] = zf[i] + beta * pf[i]
+    else:
+        for i in range(p.shape[0]):
+            p[i, c] = z[i, c] + beta * p[i, c]
+
+
+@njit(**_INTERNAL)
+def _update_iterate(x, r, p, ap, alpha, c):
+    """Column c: x += alpha p; r -= alpha A p; returns r.r."""
+    rr = 0.0
+    if x.shape[1] == 1:
+        xf, rf, pf, af = _flat(x), _flat(r), _flat(p), _flat(ap)
+        for i in range(xf.shape[0]):
+            xf[i] += alpha * pf[i]
+            rf[i] -= alpha * af[i]
+            rr += rf[i] * rf[i]
+    else:
+        for i in range(x.shape[0]):
+            x[i, c] += alpha * p[i, c]
+            r[i, c] -= alpha * ap[i, c]
+            rr += r[i, c] * r[i, c]
+    return rr
+
+
 @njit(cache=True)
 def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv_d,
              a_ptr, a_po, a_idx, a_val, a_no, p_ptr, p_po, p_idx, p_val, p_no,
              r_ptr, r_po, r_idx, r_val, r_no, coarse_inv):
-    """Conjugate gradients preconditioned by one V-cycle; returns (x, iterations, ||r||/||b||)."""
-    m = b.shape[0]
+    """Conjugate gradients preconditioned by one V-cycle, on the k columns of b (m, k) at once (one matrix,
+    k right-hand sides); returns (x (m, k), iterations (k,), ||r||/||b|| (k,)).
+
+    Each column runs its own CG recurrence and stops at its own tolerance
+    (a converged column is left as it is), so a column's iterates are those of
+    a solve of it alone, bit for bit; only the matrix passes are shared.
+    """
+    m, k = b.shape
     for i in range(m):  # the fine-level smoother uses the current diagonal
         dd = 0.0
-        for k in range(f_ptr[i], f_ptr[i + 1]):
-            if f_idx[k] == i:
-                dd = f_val[k]
+        for q in range(f_ptr[i], f_ptr[i + 1]):
+            if f_idx[q] == i:
+                dd = f_val[q]
         inv_d[i] = 1.0 / dd if dd != 0.0 else 0.0
     total = vo[-1]
-    bv = np.zeros(total)
-    xv = np.zeros(total)
-    rv = np.zeros(total)
-    zero = np.zeros(m)
-    bnorm = math.sqrt(_dot(b, b))
-    if bnorm == 0.0:
-        return np.zeros(m), 0, 0.0
+    bv = np.zeros((total, k))
+    xv = np.zeros((total, k))
+    rv = np.zeros((total, k))
+    zero = np.zeros((m, k))
     x = x0.copy()
-    r = np.empty(m)
+    r = np.empty((m, k))
     _csr_axpy(f_ptr, f_idx, f_val, -1.0, x, b, r)
-    res = math.sqrt(_dot(r, r)) / bnorm
-    z = np.empty(m)
-    p = np.empty(m)
-    ap = np.empty(m)
-    rz = 0.0
+    bnorm = np.empty(k)
+    res = np.zeros(k)
+    its = np.zeros(k, dtype=np.int64)
+    active = np.zeros(k, dtype=np.bool_)
+    for c in range(k):
+        bnorm[c] = math.sqrt(_dot(b, b, c))
+        if bnorm[c] == 0.0:  # zero right-hand side: the solution is zero
+            for i in range(m):
+                x[i, c] = 0.0
+        else:
+            res[c] = math.sqrt(_dot(r, r, c)) / bnorm[c]
+            active[c] = res[c] > tol
+    z = np.empty((m, k))
+    p = np.zeros((m, k))
+    ap = np.empty((m, k))
+    rz = np.zeros(k)
     it = 0
-    while res > tol and it < maxiter:
+    while active.any() and it < maxiter:
         _vcycle(f_ptr, f_idx, f_val, n, vo, omega, inv_d, a_ptr, a_po, a_idx, a_val, a_no,
                 p_ptr, p_po, p_idx, p_val, p_no, r_ptr, r_po, r_idx, r_val, r_no,
                 coarse_inv, sweeps, bv, xv, rv, zero, r, z)
-        rz_new = _dot(r, z)
-        if it == 0:
-            _copy(z, p)
-        else:
-            _update_p(p, z, rz_new / rz)
-        rz = rz_new
+        for c in range(k):
+            if not active[c]:
+                continue
+            rz_new = _dot(r, z, c)
+            _update_direction(p, z, 0.0 if its[c] == 0 else rz_new / rz[c], c)  # p = z at the first iteration
+            rz[c] = rz_new
         _csr_axpy(f_ptr, f_idx, f_val, 1.0, p, zero, ap)
-        alpha = rz / _dot(p, ap)
-        rr = _axpy_pair(x, r, p, ap, alpha)
-        res = math.sqrt(rr) / bnorm
+        for c in range(k):
+            if not active[c]:
+                continue
+            alpha = rz[c] / _dot(p, ap, c)
+            res[c] = math.sqrt(_update_iterate(x, r, p, ap, alpha, c)) / bnorm[c]
+            its[c] += 1
+            active[c] = res[c] > tol
         it += 1
-    return x, it, res
-
-
-@njit(**_INTERNAL)
-def _axpy_pair(x, r, p, ap, alpha):
-    """x += alpha p; r -= alpha A p; returns r.r."""
-    rr = 0.0
-    for i in range(x.shape[0]):
-        x[i] += alpha * p[i]
-        r[i] -= alpha * ap[i]
-        rr += r[i] * r[i]
-    return rr
+    return x, its, res
 
 
 def _flatten(mats, n_rows):
@@ -433,17 +538,23 @@ class AMGCG(LinearSolver):
         self.setups += 1
 
     def solve(self, A, b, x0):
+        x, its, res = self.solve_columns(A, b.reshape(-1, 1), x0.reshape(-1, 1))
+        return x[:, 0], int(its[0]), float(res[0])
+
+    def solve_columns(self, A, B, X0):
         if self._h is None or self._shape != A.shape:
             self._build(A)
-        x, it, res = _amg_pcg(*unsigned_csr(A), b, x0, self.tolerance, self.max_iterations, self.sweeps, *self._h)
-        it = int(it)
-        if self._base_iterations is None:
-            self._base_iterations = max(it, 1)
-        elif it > self._base_iterations:
-            self._excess_iterations += it - self._base_iterations
-            if self._excess_iterations > self.setup_cost_iterations:
-                self._h = None  # stale hierarchy: rebuild on the next call
-        return x, it, float(res)
+        x, its, res = _amg_pcg(*unsigned_csr(A), np.ascontiguousarray(B), np.ascontiguousarray(X0), self.tolerance,
+                               self.max_iterations, self.sweeps, *self._h)
+        for it in its:  # the rebuild rule counts each column as a solve of its own (the class docstring)
+            it = int(it)
+            if self._base_iterations is None:
+                self._base_iterations = max(it, 1)
+            elif it > self._base_iterations:
+                self._excess_iterations += it - self._base_iterations
+                if self._excess_iterations > self.setup_cost_iterations:
+                    self._h = None  # stale hierarchy: rebuild on the next call
+        return x, its, res
 
 
 class JacobiBiCGSTAB(LinearSolver):

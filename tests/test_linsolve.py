@@ -59,6 +59,41 @@ def test_amg_with_several_levels(system):
     assert it < 60  # Jacobi-CG needs several hundred here; multigrid must do far better
 
 
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_columns_solved_together_are_those_solved_alone(system, name, k):
+    """solve_columns (the implicit viscous solve's velocity components, one matrix): each column as a solve of it
+    alone gives it, bit for bit (the AMG kernel shares only the passes over the matrix; k = 1, 2, 3 have their own
+    branches of the SpMV, 4 the general one), and each within the tolerance of the direct solution."""
+    A, b, x0 = system
+    rng = np.random.default_rng(1)
+    B = np.column_stack([b * (1.0 + c) + (0.0 if c == 0 else rng.standard_normal(b.size)) for c in range(k)])
+    X0 = np.column_stack([x0] * k)
+    if k > 1:
+        B[:, 1] *= 1e-3  # columns of different size converge after different iteration counts
+    s = make_solver(name, 1e-10, 5000)
+    s.setup_cost_iterations = 10**9  # one hierarchy for all the solves below
+    X, its, res = s.solve_columns(A, B, X0)
+    ref = np.linalg.solve(A.toarray(), B)
+    for c in range(k):
+        x, it, r = s.solve(A, np.ascontiguousarray(B[:, c]), np.ascontiguousarray(X0[:, c]))
+        assert np.array_equal(X[:, c], x) and its[c] == it and res[c] == r
+        assert res[c] <= 1e-9
+        assert np.abs(X[:, c] - ref[:, c]).max() <= 1e-6 * np.abs(ref[:, c]).max()
+
+
+def test_a_zero_column_gives_zero():
+    s = make_solver("amg", 1e-10, 100)
+    import scipy.sparse as sp
+    A = sp.diags([2.0] * 50 + [3.0] * 50, format="csr") + sp.eye(100, k=1, format="csr") * -0.5
+    A = ((A + A.T) / 2).tocsr()
+    B = np.zeros((100, 2))
+    B[:, 1] = 1.0
+    X, its, res = s.solve_columns(A, B, np.ones((100, 2)))
+    assert np.all(X[:, 0] == 0.0) and its[0] == 0
+    assert np.abs(A @ X[:, 1] - 1.0).max() <= 1e-8
+
+
 def hydrostatic_state(name, end_time):
     case = load_case(CASES / "hydrostatic.toml", [f"time.end_time={end_time}", f"time.output_interval={end_time}",
                                                    f"solver.linear_solver={name!r}", "solver.tolerance=1e-10"])
