@@ -60,15 +60,6 @@ def _csr_axpy(ptr, idx, val, sign, x, y, out):
                 s0 += a * x[j, 0]
                 s1 += a * x[j, 1]
             out[i, 0], out[i, 1] = s0, s1
-        elif k == 3:  # the 3D velocity components
-            s0, s1, s2 = y[i, 0], y[i, 1], y[i, 2]
-            for q in range(ptr[i], ptr[i + 1]):
-                a = sign * val[q]
-                j = idx[q]
-                s0 += a * x[j, 0]
-                s1 += a * x[j, 1]
-                s2 += a * x[j, 2]
-            out[i, 0], out[i, 1], out[i, 2] = s0, s1, s2
         else:
             for c in range(k):
                 s = y[i, c]

@@ -63,8 +63,8 @@ def test_amg_with_several_levels(system):
 @pytest.mark.parametrize("name", sorted(SOLVERS))
 def test_columns_solved_together_are_those_solved_alone(system, name, k):
     """solve_columns (the implicit viscous solve's velocity components, one matrix): each column as a solve of it
-    alone gives it, bit for bit (the AMG kernel shares only the passes over the matrix; k = 1, 2, 3 have their own
-    branches of the SpMV, 4 the general one), and each within the tolerance of the direct solution."""
+    alone gives it, bit for bit (the AMG kernel shares only the passes over the matrix; k = 1 and 2 have their own
+    branches of the SpMV, 3 and 4 the general one), and each within the tolerance of the direct solution."""
     A, b, x0 = system
     rng = np.random.default_rng(1)
     B = np.column_stack([b * (1.0 + c) + (0.0 if c == 0 else rng.standard_normal(b.size)) for c in range(k)])
