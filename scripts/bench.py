@@ -39,7 +39,10 @@ from the first step), ``--steps`` steps of dt = 1e-3 s after ``--warmup`` (20) u
 once per ``solver.viscous_tolerance``: ms per step and per phase, the viscous
 solve's iterations per step (both components), and the largest difference of
 the sand velocity after the timed steps from the run at the first (tightest)
-tolerance (m/s).
+tolerance (m/s); then the viscous system of one more step solved 20 times
+with one AMG hierarchy, both velocity components together
+(``solve_columns``) against one after the other: ms per solve, and whether
+the two agree bit for bit.
 """
 
 from __future__ import annotations
@@ -207,13 +210,49 @@ def run_liquefied(tolerance: float, steps: int, warmup: int = 20) -> dict:
         st.step(p, dt)
         iters.append(st.viscous.iterations)
     total = time.perf_counter() - t0
+    columns = _viscous_columns(st, p, dt)
     sand = p.material == case.material_index("sand")
     return {"case": "hamada1998_liquefied (drained)", "viscous_tolerance": tolerance, "particles": int(p.n), "dt": dt,
             "steps": steps, "ms_per_step": 1e3 * total / steps,
             "ms_per_phase": {k: 1e3 * v / steps for k, v in st.timers.items()},
             "viscous_iterations_mean": float(np.mean(iters)), "viscous_iterations_max": int(np.max(iters)),
-            "direct_fallbacks": st.viscous.direct_fallbacks,
+            "direct_fallbacks": st.viscous.direct_fallbacks, **columns,
             "sand_velocity": p.velocity[sand].tolist()}
+
+
+def _viscous_columns(st, p, dt, repeats: int = 20) -> dict:
+    """The viscous system of one more step, solved `repeats` times with one AMG hierarchy: both velocity components
+    together (solve_columns) against one after the other, ms per solve, and whether the two agree bit for bit."""
+    import numpy as np
+
+    solver = st.viscous.solver
+    seen = {}
+    together = solver.solve_columns
+
+    def grab(A, B, X0):
+        seen["system"] = (A, B.copy(), X0.copy())
+        return together(A, B, X0)
+
+    solver.solve_columns = grab
+    st.step(p, dt)
+    del solver.solve_columns  # the bound method again
+    A, B, X0 = seen["system"]
+    keep = solver.setup_cost_iterations
+    solver.setup_cost_iterations = 10**9  # one hierarchy for every solve below
+    solver.solve_columns(A, B, X0)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        X, _, _ = solver.solve_columns(A, B, X0)
+    t_together = (time.perf_counter() - t0) / repeats
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        alone = [solver.solve(A, np.ascontiguousarray(B[:, c]), np.ascontiguousarray(X0[:, c]))[0]
+                 for c in range(B.shape[1])]
+    t_alone = (time.perf_counter() - t0) / repeats
+    solver.setup_cost_iterations = keep
+    return {"viscous_solve_ms_together": 1e3 * t_together, "viscous_solve_ms_one_by_one": 1e3 * t_alone,
+            "viscous_unknowns": int(A.shape[0]), "viscous_nonzeros": int(A.nnz),
+            "viscous_columns_bitwise_equal": all(np.array_equal(X[:, c], alone[c]) for c in range(B.shape[1]))}
 
 
 def run_hamada(env) -> dict:
@@ -248,6 +287,9 @@ def _print(res: dict):
               f"{res['direct_fallbacks']}; sand velocity differs from the first tolerance's by up to "
               f"{res['velocity_difference_m_s']:.2e} m/s")
         print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
+        print(f"  one viscous system ({res['viscous_unknowns']} unknowns, {res['viscous_nonzeros']} nonzeros, one AMG "
+              f"hierarchy): components together {res['viscous_solve_ms_together']:.1f} ms, one after the other "
+              f"{res['viscous_solve_ms_one_by_one']:.1f} ms, bit for bit equal: {res['viscous_columns_bitwise_equal']}")
         return
     if res.get("case") == "hamada1998":
         print(f"hamada1998: {res['wall_seconds_total']:.1f} s wall ({res['cpu_seconds_total']:.1f} s CPU) for `mps run` "

@@ -30,3 +30,5 @@ def test_bench_liquefied_reports_the_implicit_viscous_path():
     assert ref["velocity_difference_m_s"] == 0.0 and loose["velocity_difference_m_s"] < 1e-3
     assert ref["viscous_iterations_mean"] >= loose["viscous_iterations_mean"] > 0
     assert "explicit" in ref["ms_per_phase"] and ref["ms_per_step"] > 0 and ref["direct_fallbacks"] == 0
+    # the velocity components solved together are those solved one by one, bit for bit (linsolve.solve_columns)
+    assert ref["viscous_columns_bitwise_equal"] and ref["viscous_solve_ms_together"] > 0
