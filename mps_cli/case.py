@@ -1036,8 +1036,11 @@ def _array_of_tables(ctx: _Ctx, name: str, raw) -> list:
     """The tables of a [[name]] array, [] if absent; anything else than one or more tables is refused."""
     if raw is None:
         return []
-    if not isinstance(raw, list) or not raw or not all(isinstance(t, dict) for t in raw):
+    if not isinstance(raw, list) or not raw:
         ctx.fail(name, f"expected one or more [[{name}]] tables (an array of tables)")
+    for i, t in enumerate(raw):
+        if not isinstance(t, dict):
+            ctx.fail(f"{name}[{i}]", f"expected a table (one [[{name}]] entry), got {type(t).__name__} {repr(t)[:60]}")
     return raw
 
 
