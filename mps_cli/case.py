@@ -1157,7 +1157,7 @@ def required_wall_rows(pressure_rows: int, re_number_density: float) -> int:
     return pressure_rows + int(math.floor(re_number_density + 1e-9))
 
 
-ARRAY_TABLES = {"fluid": "fluid block", "body": "body"}  # [[...]] tables an override addresses as name[i].key
+ARRAY_TABLES = {"fluid": "fluid block", "body": "body", "probe": "probe"}  # [[...]] tables an override addresses as name[i].key
 
 
 def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:

@@ -89,6 +89,13 @@ def test_overrides_by_dotted_path():
     assert case.blocks[0].max == (0.1, 0.2)
 
 
+def test_overrides_reach_bodies_and_probes():
+    case = load_case(CASES / "spheric_dambreak_3d.toml", ["probe[1].position=[1.0, 0.5, 0.1]", "body[0].motion='fixed'"])
+    assert case.probes[1].position == (1.0, 0.5, 0.1)
+    with pytest.raises(CaseError, match=r"probe\[99\].*probe 99 does not exist"):
+        load_case(CASES / "spheric_dambreak_3d.toml", ["probe[99].radius=0.1"])
+
+
 @pytest.mark.parametrize("name", ["dambreak", "hydrostatic", "hamada1998"])
 def test_particle_count_estimate_matches_the_built_particles(name):
     """The memory check counts particles from the geometry alone; for lattice-aligned cases it is exact."""
