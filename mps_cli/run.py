@@ -33,7 +33,6 @@ import threading
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 import tomli_w
 
@@ -139,8 +138,7 @@ def run_case(case: Case, out: Path, overwrite: bool = False, quiet: bool = False
             "python": platform.python_version(),
             "host": platform.node(),
             "pid": os.getpid(),
-            "threads": {"numba": numba.get_num_threads(), "wait_policy": threads.WAIT_POLICY.get("policy"),
-                        "why": threads.WAIT_POLICY.get("reason")},
+            "threads": threads.summary(),
             "started": _now(),
             "finished": None,
             "completed": False,
@@ -434,8 +432,7 @@ def resume_run(run_dir: Path, overrides: list[str] | None = None, case_file: str
         "started": _now(), "command": command if command is not None else sys.argv, "previous_status": status,
         "from_snapshot": last, "from_time": t_last, "from_step": int(attrs["step"]),
         "dropped_snapshots": drop, "end_time": case.time.end_time,
-        "threads": {"numba": numba.get_num_threads(), "wait_policy": threads.WAIT_POLICY.get("policy"),
-                    "why": threads.WAIT_POLICY.get("reason")},
+        "threads": threads.summary(),
     })
     data.update(status="running", completed=False, finished=None, pid=os.getpid(), host=platform.node(),
                 snapshots=h5.count, steps=int(attrs["step"]), simulated_time=t_last, resumes=resumes)

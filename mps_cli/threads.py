@@ -18,8 +18,8 @@ writes its own before it looks, so both see the other (two identical runs
 sample /proc at the same moment, each while the other sleeps in its own sample,
 and the load average lags by a minute). A policy set in the environment is
 always kept. libgomp reads it when numba starts its threads,
-so `choose` must run before the first parallel kernel: `mps_cli.linsolve`
-calls it on import.
+so `choose` must run before the first parallel kernel: `mps_cli.jit`, which
+every kernel module imports, calls it on import.
 
 `WAIT_POLICY` records the choice and why (written to ``run.json``).
 """
@@ -124,6 +124,26 @@ def other_runs() -> list[int]:
     return pids
 
 
+def _busy_reason() -> str | None:
+    """Why the machine counts as busy now (the module docstring), or None if it does not."""
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+        if load >= cores:
+            return f"load average {load:.2f} >= {cores} cores"
+    except (AttributeError, OSError):  # no load average on this platform
+        pass
+    others = other_processes_cores()  # also the pause in which a run started beside this one registers
+    if others is None:
+        time.sleep(SAMPLE_S)
+    runs = other_runs()
+    if runs:
+        return f"{len(runs)} other mps-cli process(es) running (pid {', '.join(map(str, runs[:4]))})"
+    if others is not None and others >= BUSY_CORES:
+        return f"other processes use {others:.2f} cores (>= {BUSY_CORES})"
+    return None
+
+
 def choose() -> dict:
     """Set OMP_WAIT_POLICY=PASSIVE if the machine is busy (see the module docstring); return the choice."""
     if WAIT_POLICY:
@@ -132,27 +152,17 @@ def choose() -> dict:
     if "OMP_WAIT_POLICY" in os.environ:
         WAIT_POLICY.update(policy=os.environ["OMP_WAIT_POLICY"].upper(), reason="set in the environment")
         return WAIT_POLICY
-    cores = os.cpu_count() or 1
-    reason = None
-    try:
-        load = os.getloadavg()[0]
-        if load >= cores:
-            reason = f"load average {load:.2f} >= {cores} cores"
-    except (AttributeError, OSError):  # no load average on this platform
-        pass
-    if reason is None:
-        others = other_processes_cores()  # also the pause in which a run started beside this one registers
-        if others is None:
-            time.sleep(SAMPLE_S)
-        runs = other_runs()
-        if runs:
-            reason = f"{len(runs)} other mps-cli process(es) running (pid {', '.join(map(str, runs[:4]))})"
-    if reason is None:
-        if others is not None and others >= BUSY_CORES:
-            reason = f"other processes use {others:.2f} cores (>= {BUSY_CORES})"
+    reason = _busy_reason()
     if reason is None:
         WAIT_POLICY.update(policy="default", reason="machine idle at start-up: libgomp's default (spin, then sleep)")
     else:
         os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
         WAIT_POLICY.update(policy="PASSIVE", reason=reason)
     return WAIT_POLICY
+
+
+def summary() -> dict:
+    """The thread count and the wait policy with its reason, as run.json records them."""
+    import numba
+
+    return {"numba": numba.get_num_threads(), "wait_policy": WAIT_POLICY.get("policy"), "why": WAIT_POLICY.get("reason")}

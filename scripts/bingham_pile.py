@@ -59,7 +59,8 @@ def measure(run_dir: Path, body: str = "pile") -> dict:
            "box_over_D": [(hi - lo) / d for lo, hi in zip(case.tank.min, case.tank.max)],
            "window_s": [0.5 * float(f["t"][-1]), float(f["t"][-1])],
            "pressure": float(-f["fx_p"][late].mean() / scale), "viscous": float(-f["fx_v"][late].mean() / scale),
-           "std_pressure": float(f["fx_p"][late].std() / scale)}
+           "std_pressure": float(f["fx_p"][late].std() / scale),
+           "cross_flow": float((f["fy_p"][late] + f["fy_v"][late]).mean() / scale)}  # F_y on the pile
     out["total"] = out["pressure"] + out["viscous"]
     out["tokpavi"] = tokpavi(bi)
     out["error_tokpavi"] = out["total"] / out["tokpavi"] - 1.0

@@ -24,7 +24,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from bingham_pile import measure, tokpavi  # noqa: E402
-from mps_cli.bodies import force_file, read_forces  # noqa: E402
 from mps_cli.case import load_case  # noqa: E402
 
 
@@ -32,11 +31,7 @@ def summarise(run_dir: Path, single: Path | None = None) -> dict:
     case = load_case(run_dir / "case.toml")
     piles = []
     for b in case.bodies:
-        m = measure(run_dir, b.name)
-        f = read_forces(force_file(run_dir, b.name))
-        late = f["t"] >= 0.5 * f["t"][-1]
-        mat = next(x for x in case.materials if x.rheology.model == "bingham")
-        m["cross_flow"] = float((f["fy_p"][late] + f["fy_v"][late]).mean() / (mat.rheology.yield_stress * 2 * b.radius))
+        m = measure(run_dir, b.name)  # in-line and cross-flow forces over the last half, / (tau_y D)
         m["name"] = b.name
         m["centre"] = list(b.centre)
         piles.append(m)

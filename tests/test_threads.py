@@ -5,6 +5,7 @@ machine at start-up means passive waiting. The measured reason (two runs spinnin
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -37,7 +38,6 @@ def test_a_live_marker_counts_and_a_stale_one_is_removed():
 def test_busy_cpu_of_another_process_is_measured():
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        import time
         time.sleep(0.3)
         cores = threads.other_processes_cores(0.3)
     finally:
