@@ -59,15 +59,38 @@ class Rheology:
     # pressure minus the hydrostatic pore water pressure below water_level (m) and u_e
     effective_stress: str | None = None  # set (default "geostatic") only with a friction angle
     water_level: float | None = None
+    # granular (mu(I) in effective stress with dilatancy; rheology.py, docs/rheology.md#granular-sand)
+    limit_friction_angle: float | None = None  # mu_2 = tan of it, degrees
+    reference_number: float | None = None  # I0 (inertial) or J0 (viscous), dimensionless
+    flow_number: str | None = None  # "inertial" (dry grains) | "viscous" (immersed grains)
+    grain_diameter: float | None = None  # d, m (inertial number)
+    grain_density: float | None = None  # rho_s, kg/m^3 (inertial number)
+    fluid_viscosity: float | None = None  # eta_f, Pa s (viscous number)
+    pore_fluid: str | None = None  # "none" (dry: p' = P) | "water" (p' = P - p_hydrostatic - u_e)
+    volume_fraction: float | None = None  # phi0, initial solid volume fraction
+    critical_volume_fraction: float | None = None  # phi_c
+    dilatancy: float | None = None  # K of tan(psi) = K (phi - phi_eq)
+    constrained_modulus: float | None = None  # E_oed = 1/m_v, Pa: u_e source -E_oed gamma_dot tan(psi)
 
     @property
     def liquefied(self) -> bool:
         return self.model == "liquefied"
 
     @property
+    def granular(self) -> bool:
+        return self.model == "granular"
+
+    @property
+    def pore_pressure(self) -> bool:
+        """An excess pore pressure u_e per particle that consolidates (consolidation.py): liquefied, or granular
+        with pore water."""
+        return self.liquefied or (self.granular and self.pore_fluid == "water")
+
+    @property
     def yields(self) -> bool:
-        """A yield stress (bingham, or liquefied with a friction angle): the effective viscosity of rheology.py."""
-        return self.model == "bingham" or (self.liquefied and self.friction_angle is not None)
+        """A yield stress (bingham, liquefied with a friction angle, granular): the effective viscosity of
+        rheology.py."""
+        return self.model in ("bingham", "granular") or (self.liquefied and self.friction_angle is not None)
 
 
 @dataclass(frozen=True)
@@ -420,7 +443,9 @@ MATERIAL_KEYS = {
 }
 # [materials.<name>.rheology]; every key but `model` belongs to the models of MODEL_KEYS: "liquefied"
 # (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
-RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham")
+RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham", "granular")
+FLOW_NUMBERS = ("inertial", "viscous")  # granular: I = gamma_dot d sqrt(rho_s / p'), or J = eta_f gamma_dot / p'
+PORE_FLUIDS = ("none", "water")  # granular: dry grains, or saturated with water (u_e, consolidation.py)
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
 OVERBURDEN_RESPONSES = ("none", "undrained")  # consolidation.py: u_e kept, or changed with the overburden (B = 1)
 EFFECTIVE_STRESSES = ("geostatic", "pressure")
@@ -430,7 +455,8 @@ DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic 
 RHEOLOGY_KEYS = {
     "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS,
                  doc="newtonian (constant nu), liquefied (excess pore pressure that consolidates; consolidation.py), "
-                     "or bingham (yield stress; rheology.py)"),
+                     "bingham (yield stress; rheology.py), or granular (mu(I) friction in effective stress with "
+                     "dilatancy; rheology.py)"),
     "consolidation_coefficient": Key("float", None, positive, unit="m^2/s", default_doc="required (liquefied)",
                                      doc="c_v of Terzaghi's consolidation equation"),
     "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0),
@@ -460,14 +486,48 @@ RHEOLOGY_KEYS = {
                           doc="what gamma_c does: rigid (nu = max_viscosity from then on) or dilatant (u_e = 0: "
                               "drained)"),
     "water_level": Key("float", None, unit="m", default_doc="the top of the highest block of another material",
-                       doc="height of the free water surface (effective_stress = \"pressure\")"),
+                       doc="height of the free water surface (effective_stress = \"pressure\"; granular with "
+                           "pore water)"),
+    "limit_friction_angle": Key("float", None, rule("(0, 90)", lambda v: None if 0.0 < v < 90.0 else
+                                "must lie in (0, 90) degrees"), unit="deg", default_doc="required (granular)",
+                                doc="mu_2 = tan of it: the friction coefficient at large I (or J); > friction_angle"),
+    "reference_number": Key("float", None, positive, default_doc="required (granular)",
+                            doc="I0 (flow_number = \"inertial\") or J0 (\"viscous\") of mu(I)"),
+    "flow_number": Key("choice", "viscous", choices=FLOW_NUMBERS,
+                       doc="granular: the inertial number I = gamma_dot d sqrt(rho_s/p') (dry grains, Jop et al. "
+                           "2006) or the viscous number J = eta_f gamma_dot / p' (immersed, Boyer et al. 2011)"),
+    "grain_diameter": Key("float", None, positive, unit="m", default_doc="required (flow_number = \"inertial\")",
+                          doc="d of the inertial number"),
+    "grain_density": Key("float", None, positive, unit="kg/m^3", default_doc="required (flow_number = "
+                         "\"inertial\")", doc="rho_s of the inertial number"),
+    "fluid_viscosity": Key("float", 1.0e-3, positive, unit="Pa s", doc="eta_f, dynamic viscosity of the pore fluid "
+                           "in the viscous number (water: 1e-3)"),
+    "pore_fluid": Key("choice", "water", choices=PORE_FLUIDS,
+                      doc="granular: none (dry grains, p' = P) or water (saturated: p' = P - the hydrostatic pore "
+                          "pressure below water_level - u_e, u_e by consolidation.py)"),
+    "volume_fraction": Key("float", None, in_range(0.3, 0.74), default_doc="critical_volume_fraction",
+                           doc="phi0, the initial solid volume fraction"),
+    "critical_volume_fraction": Key("float", 0.585, in_range(0.3, 0.74),
+                                    doc="phi_c; phi_eq = phi_c / (1 + sqrt(J)), or phi_c / (1 + I)"),
+    "dilatancy": Key("float", 0.0, non_negative, doc="K of the dilatancy angle tan(psi) = K (phi - phi_eq) "
+                     "(Pailha & Pouliquen 2009); 0: off"),
+    "constrained_modulus": Key("float", None, positive, unit="Pa", default_doc="required (granular, pore water, "
+                               "dilatancy > 0)", doc="E_oed = 1/m_v: the excess pore pressure changes by -E_oed "
+                               "gamma_dot tan(psi) per second (consolidation with a volume-change source)"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
                   "overburden_response")
 BINGHAM_ONLY = ("yield_stress", "plastic_viscosity", "regularization", "max_viscosity")
 LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critical_shear_strain", "effective_stress",
                    "water_level", "solidification")  # liquefied: the Mohr-Coulomb yield stress
-MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY}
+GRANULAR_KEYS = ("friction_angle", "limit_friction_angle", "reference_number", "flow_number", "grain_diameter",
+                 "grain_density", "fluid_viscosity", "pore_fluid", "water_level", "volume_fraction",
+                 "critical_volume_fraction", "dilatancy", "constrained_modulus", "consolidation_coefficient",
+                 "initial_pore_pressure_ratio", "initial_pore_pressure", "regularization", "max_viscosity")
+GRANULAR_WET_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure", "water_level",
+                     "constrained_modulus")  # granular: only with pore_fluid = "water"
+MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY,
+              "granular": GRANULAR_KEYS}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str", doc="a [materials.<name>] name"),
               "min": Key("vector", unit="m", doc="lower corner of the block"),
@@ -909,6 +969,8 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                      f"got {r['max_viscosity']!r}")
         return Rheology(model=model, yield_stress=r["yield_stress"], plastic_viscosity=nu_p,
                         regularization=r["regularization"], max_viscosity=r["max_viscosity"])
+    if model == "granular":
+        return _granular(ctx, path, raw, r, density, kinematic_viscosity)
     if r["consolidation_coefficient"] is None:
         ctx.fail(f"{path}.rheology.consolidation_coefficient",
                  "missing required key (model = \"liquefied\" needs c_v > 0, m^2/s)")
@@ -932,6 +994,53 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
             ctx.fail(f"{path}.rheology.solidification", "only used with a critical_shear_strain")
         r = {**r, "solidification": None}  # set (default "rigid") only with a critical strain
     return Rheology(**{k: r[k] for k in ("model",) + LIQUEFIED_ONLY + LIQUEFIED_YIELD})
+
+
+def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_viscosity: float) -> Rheology:
+    """The checked ``model = "granular"`` rheology (docs/rheology.md#granular-sand)."""
+    p = f"{path}.rheology"
+    for k, why in (("friction_angle", "mu_s = tan(phi_s), degrees"), ("limit_friction_angle", "mu_2, degrees"),
+                   ("reference_number", "I0 or J0 > 0")):
+        if r[k] is None:
+            ctx.fail(f"{p}.{k}", f"missing required key (model = \"granular\" needs {why})")
+    if r["limit_friction_angle"] <= r["friction_angle"]:
+        ctx.fail(f"{p}.limit_friction_angle", f"must be > friction_angle ({r['friction_angle']:g} deg), "
+                 f"got {r['limit_friction_angle']!r}")
+    inertial = r["flow_number"] == "inertial"
+    for k in ("grain_diameter", "grain_density"):
+        if inertial and r[k] is None:
+            ctx.fail(f"{p}.{k}", "missing required key (flow_number = \"inertial\" needs it)")
+        if not inertial and k in raw:
+            ctx.fail(f"{p}.{k}", "only used with flow_number = \"inertial\"")
+    if inertial and "fluid_viscosity" in raw:
+        ctx.fail(f"{p}.fluid_viscosity", "only used with flow_number = \"viscous\"")
+    wet = r["pore_fluid"] == "water"
+    if wet:
+        if r["consolidation_coefficient"] is None:
+            ctx.fail(f"{p}.consolidation_coefficient", "missing required key (pore_fluid = \"water\" needs c_v > 0, "
+                     "m^2/s)")
+        if density <= PORE_WATER_DENSITY:
+            ctx.fail(f"{path}.density", f"{density:g} kg/m^3: pore_fluid = \"water\" needs the saturated density "
+                     f"above the pore water's {PORE_WATER_DENSITY:g} kg/m^3")
+        if r["dilatancy"] > 0 and r["constrained_modulus"] is None:
+            ctx.fail(f"{p}.constrained_modulus", "missing required key (dilatancy > 0 with pore water needs "
+                     "E_oed > 0, Pa)")
+    else:
+        for k in GRANULAR_WET_ONLY:
+            if k in raw:
+                ctx.fail(f"{p}.{k}", "only used with pore_fluid = \"water\"")
+    if r["max_viscosity"] < kinematic_viscosity:
+        ctx.fail(f"{p}.max_viscosity", f"must be >= the material's kinematic_viscosity {kinematic_viscosity:g} "
+                 f"m^2/s, got {r['max_viscosity']!r}")
+    keys = dict(r)
+    if keys["volume_fraction"] is None:
+        keys["volume_fraction"] = keys["critical_volume_fraction"]
+    if not wet:
+        keys["consolidation_coefficient"] = None
+    if inertial:
+        keys["fluid_viscosity"] = None
+    return Rheology(model="granular", effective_stress="pressure" if wet else None,
+                    **{k: keys[k] for k in GRANULAR_KEYS})
 
 
 def _resolve_water_level(ctx: _Ctx, m: "Material", blocks, dim: int) -> "Material":
@@ -1238,7 +1347,10 @@ def _material_dict(m: Material) -> dict:
     d: dict[str, Any] = {"density": m.density, "kinematic_viscosity": m.kinematic_viscosity}
     if m.rheology != Rheology():
         r = m.rheology
-        d["rheology"] = {"model": r.model, **{k: getattr(r, k) for k in MODEL_KEYS[r.model] if getattr(r, k) is not None}}
+        keys = [k for k in MODEL_KEYS[r.model] if getattr(r, k) is not None]
+        if r.granular and not r.pore_pressure:  # dry grains: no pore-pressure keys (their defaults are refused)
+            keys = [k for k in keys if k not in GRANULAR_WET_ONLY]
+        d["rheology"] = {"model": r.model, **{k: getattr(r, k) for k in keys}}
     return d
 
 

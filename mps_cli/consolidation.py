@@ -91,8 +91,8 @@ TOLERANCE = 1e-10  # relative residual of the consolidation solve (it costs a fe
 
 
 def liquefied_materials(case: Case) -> np.ndarray:
-    """(n_materials,) bool: which materials are liquefied."""
-    return np.array([m.rheology.liquefied for m in case.materials], dtype=np.bool_)
+    """(n_materials,) bool: which materials carry an excess pore pressure (liquefied, or granular with pore water)."""
+    return np.array([m.rheology.pore_pressure for m in case.materials], dtype=np.bool_)
 
 
 def active(case: Case) -> bool:
@@ -114,7 +114,7 @@ def initial_state(case: Case, position: np.ndarray, material: np.ndarray, kind: 
     """(u_e0, sigma'_v0), each (N,) Pa, zero outside the liquefied materials; see the module docstring.
     sigma'_v0 is :func:`overburden_stress` of the initial geometry."""
     g = math.sqrt(sum(x * x for x in case.gravity))
-    liquefied = np.array([m.rheology.liquefied for m in case.materials])
+    liquefied = liquefied_materials(case)
     weight = np.array([(m.density - PORE_WATER_DENSITY) * g for m in case.materials])  # N/m^3
     sigma0 = overburden_stress(position, material, kind, liquefied, weight, case.spacing)
     u0 = np.zeros_like(sigma0)

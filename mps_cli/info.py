@@ -128,6 +128,17 @@ def case_info(case: Case) -> str:
                          + (" (consolidation only; viscosity not coupled)" if r.friction_angle is None else
                             f"; yield stress max({_sigma(r)} - u_e, 0) tan({r.friction_angle:g} deg), m = "
                             f"{r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s (implicit viscous solve)"))
+        if r.granular:
+            number = (f"I = gamma_dot {r.grain_diameter:g} m sqrt({r.grain_density:g} kg/m^3 / p')"
+                      if r.flow_number == "inertial" else f"J = {r.fluid_viscosity:g} Pa s gamma_dot / p'")
+            lines.append(f"    granular: mu(I) from tan({r.friction_angle:g}) to tan({r.limit_friction_angle:g} deg), "
+                         f"{r.flow_number} number {number}, reference {r.reference_number:g}; phi0 = "
+                         f"{r.volume_fraction:g}, phi_c = {r.critical_volume_fraction:g}, dilatancy K = {r.dilatancy:g}; "
+                         f"m = {r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s")
+            lines.append("    " + (f"pore water below {r.water_level:g} m: c_v = {r.consolidation_coefficient:g} m^2/s, "
+                                  f"initial pore pressure {r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
+                                  + (f", E_oed = {r.constrained_modulus:g} Pa" if r.constrained_modulus else "")
+                                  if r.pore_pressure else "dry grains: p' = P"))
         if r.model == "bingham":
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "

@@ -43,6 +43,11 @@ class Particles:
     # yield-stress materials with solver.shear_rate_filter > 0 only, else None: the low-pass filtered velocity
     # (N, dim) m/s that the shear rate is taken from (rheology.filter_velocity)
     filtered_velocity: np.ndarray | None = None
+    # granular materials only (rheology.py, "Granular sand"), else None: the solid volume fraction phi (N,) (state),
+    # and, from the last viscosity update, the effective pressure p' (N,) Pa and the flow number I or J (N,)
+    volume_fraction: np.ndarray | None = None
+    effective_pressure: np.ndarray | None = None
+    flow_number: np.ndarray | None = None
     # rigid bodies (bodies.py): body index of each particle (N,) int32, -1 for the fluid and the tank; and the
     # positions (m) at t = 0 of the body particles (body >= 0, in index order), which their motion displaces
     body: np.ndarray | None = None
@@ -200,6 +205,9 @@ def build_particles(case: Case) -> Particles:
                            else None),
         body=body,
         body_origin=pos[body >= 0].copy(),
+        volume_fraction=rheology.initial_volume_fraction(case, material, kind),
+        effective_pressure=np.zeros(n) if rheology.granular_active(case) else None,
+        flow_number=np.zeros(n) if rheology.granular_active(case) else None,
     )
 
 

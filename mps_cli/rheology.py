@@ -96,6 +96,47 @@ short and thick, 12-14% above Liu & Mei's profile: docs/method.md.) The shear
 strain of solidification accumulates the filtered rate too. ubar is state,
 written to the snapshots (``filtered_velocity``) and restored by ``--resume``.
 
+Granular sand (``rheology.model = "granular"``): the mu(I) friction law of
+dense granular flow (Jop, Forterre & Pouliquen 2006, Nature 441:727) in
+effective stress, with dilatancy (Roux & Radjai 1998; Pailha & Pouliquen
+2009, J. Fluid Mech. 633:115):
+
+    tau = (mu(I) + tan psi) p',    mu(I) = mu_s + (mu_2 - mu_s) I / (I0 + I)
+
+    p'     the effective pressure: p' = max(Pbar_i, 0) for dry grains (``pore_fluid = "none"``), and
+           p' = max(Pbar_i - rho_w |g| max(water_level - z_i, 0) - u_e,i, 0) for saturated sand
+           (``pore_fluid = "water"``): total pressure (the neighbour-averaged MPS pressure of the last step)
+           less the hydrostatic pore water pressure and the excess pore pressure u_e (consolidation.py);
+    I      the inertial number gamma_dot d sqrt(rho_s / p') (dry grains, ``flow_number = "inertial"``), or the
+           viscous number J = eta_f gamma_dot / p' of immersed grains (``"viscous"``; Boyer, Guazzelli &
+           Pouliquen 2011, Phys. Rev. Lett. 107:188301), with I0 (or J0) the ``reference_number``;
+    psi    the dilatancy angle, tan psi = K (phi - phi_eq), phi the particle's solid volume fraction and
+           phi_eq = phi_c / (1 + sqrt(J)) (Boyer et al. 2011) or phi_c / (1 + I) (dry; the same form with
+           sqrt(J) ~ I); K the ``dilatancy`` (0: off).
+
+As a viscosity (kinematic, m^2/s), with the static part regularised like the
+Bingham law above (exponent m) and the rate part finite as gamma_dot -> 0:
+
+    nu_i = nu + [ max(mu_s + tan psi, 0) p' (1 - exp(-m gamma_dot)) / gamma_dot
+                  + (mu_2 - mu_s) p' c / (I0 + c gamma_dot) ] / rho,   capped at max_viscosity,
+
+with c = I / gamma_dot (d sqrt(rho_s/p'), or eta_f / p') and nu the material's
+kinematic_viscosity. The volume fraction follows the dilation rate
+D = gamma_dot tan psi (1/s): dphi/dt = -phi D (exact exponential update). In
+saturated sand the dilation draws pore water in and the contraction expels it:
+the excess pore pressure has the source -E_oed D (E_oed = 1/m_v, the
+``constrained_modulus``) in Terzaghi's equation,
+
+    du_e/dt = c_v lap u_e - E_oed gamma_dot tan psi(u_e),
+
+split per step into this local part, solved backward Euler per particle
+(:func:`dilatancy_pore_pressure`: the source falls monotonically as u_e
+rises, so the root is bracketed and found by bisection, stable at any
+E_oed dt), and the diffusion of consolidation.py. A dilating (dense) sand thus
+sucks, its effective pressure and strength rise; a contracting (loose) one
+gains pore pressure and loses strength (the mechanism of Pailha & Pouliquen
+2009 and Iverson & George 2014, Proc. R. Soc. A 470:20130819).
+
 Kernels take arrays and scalars only (per-material parameters as arrays
 indexed by the particle's material), and write only their own particle.
 """
@@ -114,6 +155,8 @@ from .operators import DUMMY, FLUID, distance2, weight
 # corrected velocity gradient where the smallest eigenvalue of M_i is at least this (1 on a full lattice)
 CORRECTION_MIN_EIGEN = 0.3
 BINGHAM = 1  # model code in the per-material array `model` of the kernels (0: viscosity left as it is)
+GRANULAR = 2
+NUMBER_AT_ZERO_PRESSURE = 1e6  # the flow number written where p' = 0 (I or J infinite)
 
 
 def bingham_materials(case: Case) -> np.ndarray:
@@ -124,6 +167,19 @@ def bingham_materials(case: Case) -> np.ndarray:
 def active(case: Case) -> bool:
     """True when some material's viscosity depends on the flow (its effective viscosity is computed and written)."""
     return bool(bingham_materials(case).any())
+
+
+def granular_active(case: Case) -> bool:
+    """True when some material is granular (its volume fraction, p' and flow number are carried and written)."""
+    return any(m.rheology.granular for m in case.materials)
+
+
+def initial_volume_fraction(case: Case, material: np.ndarray, kind: np.ndarray) -> np.ndarray | None:
+    """(N,) phi0 of each granular fluid particle, 0 elsewhere; None without a granular material."""
+    if not granular_active(case):
+        return None
+    phi0 = np.array([m.rheology.volume_fraction if m.rheology.granular else 0.0 for m in case.materials])
+    return np.where((material >= 0) & (kind == FLUID), phi0[np.maximum(material, 0)], 0.0)
 
 
 # ------------------------------------------------------------------ kernels
@@ -237,12 +293,12 @@ def effective_viscosity(gamma, material, kind, nu, model, nu_p, tau_over_rho, m,
 
 @njit(cache=True, parallel=PRANGE)
 def accumulate_strain(strain, gamma, material, kind, model, dt):
-    """strain_i + gamma_dot_i dt for fluid particles of yield-stress materials (the accumulated shear strain,
+    """strain_i + gamma_dot_i dt for fluid particles of yield-stress and granular materials (the accumulated shear strain,
     dimensionless, integrated with the shear rate of the step's viscosity); others unchanged."""
     out = strain.copy()
     for i in prange(strain.shape[0]):
         k = material[i]
-        if kind[i] == FLUID and k >= 0 and model[k] == BINGHAM:
+        if kind[i] == FLUID and k >= 0 and model[k] != 0:
             out[i] = strain[i] + gamma[i] * dt
     return out
 
@@ -307,14 +363,115 @@ def current_effective_stress(pos, pressure, kind, start, index, re, level, rho_w
     return out
 
 
+# ------------------------------------------------------------------ granular kernels (module docstring)
+@njit(cache=True, inline="always")
+def _number_coefficient(p, inertial, d, rho_s, eta_f):
+    """c (s) with I = c gamma_dot (inertial: d sqrt(rho_s / p')) or J = c gamma_dot (viscous: eta_f / p'); inf for
+    p' <= 0."""
+    if p <= 0.0:
+        return math.inf
+    if inertial:
+        return d * math.sqrt(rho_s / p)
+    return eta_f / p
+
+
+@njit(cache=True, inline="always")
+def _phi_eq(c, gamma, inertial, phi_c):
+    """phi_eq = phi_c / (1 + I), or phi_c / (1 + sqrt(J)); 0 where the number is infinite (p' = 0, gamma > 0)."""
+    if gamma <= 0.0:
+        return phi_c
+    if c == math.inf:
+        return 0.0
+    x = c * gamma
+    return phi_c / (1.0 + (x if inertial else math.sqrt(x)))
+
+
+@njit(cache=True, parallel=PRANGE)
+def granular_viscosity(gamma, p_eff, phi, material, kind, nu, model, nu_base, mu_s, dmu, x0, inertial, d, rho_s,
+                       eta_f, big_k, phi_c, m, nu_max, rho):
+    """(nu_eff (m^2/s), flow number I or J, tan psi) per particle: the regularised mu(I) law with dilatancy (module
+    docstring) for fluid particles of materials with model[k] == GRANULAR; `nu` and zeros elsewhere.
+
+    gamma (1/s), p_eff (Pa) and phi per particle; per material mu_s, dmu = mu_2 - mu_s, x0 (I0 or J0), inertial
+    (bool), d (m), rho_s (kg/m^3), eta_f (Pa s), big_k (K), phi_c, m (s), nu_max (m^2/s), rho (kg/m^3); nu_base
+    (m^2/s) the material's kinematic_viscosity, the whole viscosity where p' = 0."""
+    n = gamma.shape[0]
+    out = nu.copy()
+    number = np.zeros(n)
+    tan_psi = np.zeros(n)
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or model[k] != GRANULAR:
+            continue
+        p = p_eff[i]
+        g = gamma[i]
+        c = _number_coefficient(p, inertial[k], d[k], rho_s[k], eta_f[k])
+        number[i] = NUMBER_AT_ZERO_PRESSURE if c == math.inf else c * g
+        t = big_k[k] * (phi[i] - _phi_eq(c, g, inertial[k], phi_c[k]))
+        tan_psi[i] = t
+        if p <= 0.0:
+            out[i] = nu_base[k]  # no contact stress: the material's own viscosity
+            continue
+        friction = max(mu_s[k] + t, 0.0)
+        x = m[k] * g
+        reg = m[k] * (1.0 - 0.5 * x) if x < 1e-8 else -math.expm1(-x) / g  # (1 - e^-mg)/g, s
+        v = nu_base[k] + p * (friction * reg + dmu[k] * c / (x0[k] + c * g)) / rho[k]
+        out[i] = v if v < nu_max[k] else nu_max[k]
+    return out, number, tan_psi
+
+
+@njit(cache=True, parallel=PRANGE)
+def dilatancy_pore_pressure(u, stress, gamma, phi, material, kind, wet, big_k, modulus, phi_c, inertial, d, rho_s,
+                            eta_f, dt):
+    """u_e (Pa) after the local part of a step dt (s) of du_e/dt = -E_oed gamma_dot tan psi(u_e), backward Euler per
+    particle, for fluid particles of wet granular materials with K > 0 (others unchanged).
+
+    `stress` (Pa): p' + u_e, the effective pressure before the excess pore pressure (so p' = max(stress - u_e, 0)).
+    f(x) = x - u + A (phi - phi_eq(stress - x)), A = dt E_oed gamma K, increases with x; its root lies in
+    [u - A phi, u - A (phi - phi_c)] (f <= 0 and >= 0 there, as 0 <= phi_eq <= phi_c) and is found by bisection."""
+    n = u.shape[0]
+    out = u.copy()
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or not wet[k] or big_k[k] <= 0.0 or gamma[i] <= 0.0:
+            continue
+        g = gamma[i]
+        a = dt * modulus[k] * g * big_k[k]
+        lo = u[i] - a * phi[i]
+        hi = u[i] - a * (phi[i] - phi_c[k])
+        for _ in range(60):
+            x = 0.5 * (lo + hi)
+            c = _number_coefficient(stress[i] - x, inertial[k], d[k], rho_s[k], eta_f[k])
+            if x - u[i] + a * (phi[i] - _phi_eq(c, g, inertial[k], phi_c[k])) > 0.0:
+                hi = x
+            else:
+                lo = x
+        out[i] = 0.5 * (lo + hi)
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def dilate(phi, gamma, tan_psi, material, kind, model, dt):
+    """phi exp(-dt gamma_dot tan psi): the solid volume fraction after a step of dt (s) of dilation rate
+    gamma_dot tan psi (1/s), for fluid particles of granular materials; others unchanged."""
+    out = phi.copy()
+    for i in prange(phi.shape[0]):
+        k = material[i]
+        if kind[i] == FLUID and k >= 0 and model[k] == GRANULAR:
+            out[i] = phi[i] * math.exp(-dt * gamma[i] * tan_psi[i])
+    return out
+
+
 class Rheology:
     """Per-step effective viscosity of the flow-dependent materials of a case (None of this runs without one)."""
 
     def __init__(self, case: Case, re: float, n0: float, re_lap: float):
         mats = case.materials
+        self.l0 = case.spacing  # m
         self.re, self.n0 = re, n0  # gradient radius (m) and its full-lattice number density
         self.re_lap = re_lap  # Laplacian radius (m): the walls' viscosity
-        self.model = np.array([BINGHAM if m.rheology.yields else 0 for m in mats], dtype=np.int64)
+        self.model = np.array([GRANULAR if m.rheology.granular else BINGHAM if m.rheology.yields else 0 for m in mats],
+                              dtype=np.int64)
         r = [m.rheology for m in mats]
         # plastic viscosity: bingham's, or a liquefied material's kinematic_viscosity (m^2/s)
         self.nu_p = np.array([x.plastic_viscosity if x.model == "bingham" else m.kinematic_viscosity
@@ -339,6 +496,26 @@ class Rheology:
         self.level = np.array([x.water_level if x.water_level is not None else 0.0 for x in r])
         self.rho_w_g = PORE_WATER_DENSITY * math.sqrt(sum(g * g for g in case.gravity))  # Pa/m
         self.gamma = None  # shear rate (1/s) of the last call, for diagnostics
+        # granular (module docstring, "Granular sand"): per-material parameters of mu(I) and the dilatancy
+        self.granular = bool((self.model == GRANULAR).any())
+        gr = [x if x.granular else None for x in r]
+
+        def per(fn, default=0.0):
+            return np.array([fn(x) if x is not None else default for x in gr], dtype=np.float64)
+        self.mu_s = per(lambda x: math.tan(math.radians(x.friction_angle)))
+        self.dmu = per(lambda x: math.tan(math.radians(x.limit_friction_angle)) - math.tan(math.radians(x.friction_angle)))
+        self.x0 = per(lambda x: x.reference_number, 1.0)
+        self.inertial = np.array([x is not None and x.flow_number == "inertial" for x in gr])
+        self.d = per(lambda x: x.grain_diameter or 0.0)
+        self.rho_s = per(lambda x: x.grain_density or 0.0)
+        self.eta_f = per(lambda x: x.fluid_viscosity or 0.0)
+        self.big_k = per(lambda x: x.dilatancy)
+        self.phi_c = per(lambda x: x.critical_volume_fraction)
+        self.modulus = per(lambda x: x.constrained_modulus or 0.0)  # Pa
+        self.wet = np.array([x is not None and x.pore_pressure for x in gr])
+        self.granular_level = per(lambda x: x.water_level if x.water_level is not None else 0.0)  # m
+        self.stress = None  # (n,) Pa: p' + u_e of the last call (granular), for the dilatancy's local solve
+        self.tan_psi = None  # (n,) tan psi of the last call (granular)
 
     def yield_stress(self, material, kind, pore_pressure, stress0, current=None) -> np.ndarray:
         """(n,) Pa: the Mohr-Coulomb yield stress max(sigma' - u_e, 0) tan(phi) of the particles of liquefied
@@ -354,7 +531,7 @@ class Rheology:
         return np.maximum(sigma - pore_pressure, 0.0) * tan_phi
 
     def viscosity(self, pos, vel, kind, material, nu, start, index, lap_start, lap_index, pore_pressure=None,
-                  stress0=None, strain=None, pressure=None) -> np.ndarray:
+                  stress0=None, strain=None, pressure=None, volume_fraction=None, surface=None) -> np.ndarray:
         """New per-particle kinematic viscosity (m^2/s) from the velocity `vel` at `pos` (neighbour list (start,
         index) at the gradient radius or beyond, (lap_start, lap_index) at the Laplacian radius or beyond):
         the Bingham law for bingham particles and for liquefied ones with a friction angle (yield stress from
@@ -372,7 +549,66 @@ class Rheology:
             strain = np.zeros(material.shape[0])
         nu = effective_viscosity(self.gamma, material, kind, nu, self.model, self.nu_p, self.tau_over_rho,
                                  self.m, self.nu_max, tau_p / self.rho[k], strain, self.gamma_c)
+        if self.granular:
+            nu = self._granular(pos, kind, material, nu, start, index, pressure, pore_pressure, volume_fraction, surface)
         return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)
+
+    def granular_stress(self, pos, kind, material, start, index, pressure) -> np.ndarray:
+        """(n,) Pa: p' + u_e of granular particles (0 elsewhere): Pbar_i + rho_top |g| l0 / 2, less (wet) the
+        hydrostatic pore pressure rho_w |g| max(water_level - z_i, 0); Pbar_i the neighbour-averaged pressure
+        (:func:`current_effective_stress`). The pressure equation puts P = 0 at the centres of the free-surface
+        particles, half a spacing below the surface they stand for; rho_top |g| l0 / 2 restores the weight of that
+        half spacing: rho_top is the grains' density for dry grains (their own surface) and the water's for wet ones
+        (the free surface is the water's)."""
+        n, dim = pos.shape
+        zero = np.zeros(n)
+        if pressure is None:
+            return zero
+        pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, zero, 0.0)
+        k = np.maximum(material, 0)
+        g = self.rho_w_g / PORE_WATER_DENSITY  # |g|, m/s^2
+        rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
+        depth = np.maximum(self.granular_level[k] - pos[:, dim - 1], 0.0)
+        out = pbar + 0.5 * self.l0 * g * rho_top - np.where(self.wet[k], self.rho_w_g * depth, 0.0)
+        gran = (self.model[k] == GRANULAR) & (material >= 0) & (kind == FLUID)
+        return np.where(gran, out, 0.0)
+
+    def _granular(self, pos, kind, material, nu, start, index, pressure, pore_pressure, phi, surface) -> np.ndarray:
+        """nu with the granular particles' mu(I) viscosity (:func:`granular_viscosity`); keeps p', the flow number
+        and tan psi of the call (``effective_pressure``, ``number``, ``tan_psi``)."""
+        self.stress = self.granular_stress(pos, kind, material, start, index, pressure)
+        u = np.zeros_like(self.stress) if pore_pressure is None else pore_pressure
+        k = np.maximum(material, 0)
+        gran = (self.model[k] == GRANULAR) & (material >= 0) & (kind == FLUID)
+        self.effective_pressure = np.where(gran, np.maximum(self.stress - np.where(self.wet[k], u, 0.0), 0.0), 0.0)
+        nu, self.number, self.tan_psi = granular_viscosity(
+            self.gamma, self.effective_pressure, phi, material, kind, nu, self.model, self.nu_p, self.mu_s, self.dmu,
+            self.x0, self.inertial, self.d, self.rho_s, self.eta_f, self.big_k, self.phi_c, self.m, self.nu_max,
+            self.rho)
+        return nu
+
+    def dilatancy(self, u, phi, material, kind, dt) -> np.ndarray:
+        """u_e (Pa) after the local dilatancy part of a step of dt (s) (:func:`dilatancy_pore_pressure`), with the
+        shear rate and stress of the last :meth:`viscosity`; `u` unchanged without wet granular dilatancy."""
+        if not self.granular or not (self.wet & (self.big_k > 0)).any():
+            return u
+        return dilatancy_pore_pressure(u, self.stress, self.gamma, phi, material, kind, self.wet, self.big_k,
+                                       self.modulus, self.phi_c, self.inertial, self.d, self.rho_s, self.eta_f, dt)
+
+    def volume_fraction(self, phi, u, material, kind, dt) -> np.ndarray:
+        """phi after a step of dt (s): the dilation rate gamma_dot tan psi with tan psi at the step's final u_e
+        (dry: that of the last :meth:`viscosity`)."""
+        if self.stress is None:
+            return phi
+        tan_psi = self.tan_psi
+        if u is not None and self.wet.any():
+            k = np.maximum(material, 0)
+            p = np.maximum(self.stress - np.where(self.wet[k], u, 0.0), 0.0)
+            _, _, tan_psi = granular_viscosity(
+                self.gamma, p, phi, material, kind, np.zeros_like(phi), self.model, self.nu_p, self.mu_s, self.dmu,
+                self.x0, self.inertial, self.d, self.rho_s, self.eta_f, self.big_k, self.phi_c, self.m, self.nu_max,
+                self.rho)
+        return dilate(phi, self.gamma, tan_psi, material, kind, self.model, dt)
 
     def dilated(self, strain, material, kind) -> np.ndarray | None:
         """(n,) bool: fluid particles of a material with solidification = "dilatant" whose accumulated shear strain

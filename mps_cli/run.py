@@ -197,6 +197,9 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
                 fields["effective_viscosity"] = parts.viscosity
             if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
                 fields["shear_strain"] = parts.shear_strain
+            for k in ("volume_fraction", "effective_pressure", "flow_number"):  # granular materials (rheology.py)
+                if getattr(parts, k) is not None:
+                    fields[k] = getattr(parts, k)
             if bodies is not None:  # rigid bodies: the body index of each particle (-1 off the bodies)
                 fields["body"] = parts.body
             vtu.write(idx, t, parts.position, fields)
@@ -355,6 +358,14 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no shear_strain for the yield-stress material(s); "
                                     "cannot resume")
         p.shear_strain = np.ascontiguousarray(arr["shear_strain"], dtype=np.float64)
+    if p.volume_fraction is not None:  # granular materials: phi is state; p' and I are written diagnostics
+        if "volume_fraction" not in arr:
+            raise RunDirectoryError(f"{h5_path}: snapshot {last} has no volume_fraction for the granular material(s); "
+                                    "cannot resume")
+        p.volume_fraction = np.ascontiguousarray(arr["volume_fraction"], dtype=np.float64)
+        for k in ("effective_pressure", "flow_number"):
+            if k in arr:
+                setattr(p, k, np.ascontiguousarray(arr[k], dtype=np.float64))
     if p.filtered_velocity is not None:  # solver.shear_rate_filter > 0: the filtered velocity is state
         if "filtered_velocity" not in arr:
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no filtered_velocity for solver.shear_rate_filter; "

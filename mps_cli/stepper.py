@@ -16,7 +16,9 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 8. solve        linear solver by name                          (linsolve.py)
 9. correct      u = u* - dt/rho grad P, x = x* + dt (u - u*)  (paper eq. 1)
 10. consolidation  excess pore pressure of liquefied materials, du_e/dt = c_v lap u_e
-                   (consolidation.py; only when some material is liquefied)
+                   (consolidation.py; only when some material is liquefied or granular with pore water);
+                   granular: first the dilatancy source -E_oed gamma_dot tan psi per particle, last the
+                   volume fraction phi (rheology.py)
 
 Without a Dirichlet row (a closed box full of fluid) the level of the pressure is fixed at a zero mean in 7
 (:func:`_zero_level`). Rigid bodies (bodies.py; only with [[body]] tables): before 2 their moving particles take
@@ -251,8 +253,10 @@ class Stepper:
                 u_rate = p.filtered_velocity
             p.viscosity = self.rheology.viscosity(p.position, u_rate, p.kind, p.material, p.viscosity, near_s, near_i,
                                                   start, index, p.pore_pressure, p.effective_stress0, p.shear_strain,
-                                                  p.pressure)
+                                                  p.pressure, p.volume_fraction, p.free_surface)
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
+            if self.rheology.granular:  # granular: p' and I of this viscosity, written with the snapshots
+                p.effective_pressure, p.flow_number = self.rheology.effective_pressure, self.rheology.number
         if self.viscous is None:
             acc = op.viscous_acceleration(
                 p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,
@@ -339,7 +343,13 @@ class Stepper:
             dilated = None if self.rheology is None else self.rheology.dilated(p.shear_strain, p.material, p.kind)
             if dilated is not None:
                 drained = surface | dilated
-            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, p.pore_pressure, drained, start, index, dt,
+            u = p.pore_pressure
+            if self.rheology is not None:  # granular dilatancy: the local, stiff part of the source (rheology.py)
+                u = self.rheology.dilatancy(u, p.volume_fraction, p.material, p.kind, dt)
+            p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, u, drained, start, index, dt,
                                                       x_n, p.position)
+            t = self._tick("consolidation", t)
+        if self.rheology is not None and self.rheology.granular:  # solid volume fraction (rheology.py)
+            p.volume_fraction = self.rheology.volume_fraction(p.volume_fraction, p.pore_pressure, p.material, p.kind, dt)
             self._tick("consolidation", t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))

@@ -25,6 +25,10 @@ Layout (documented in docs/user-guide/outputs.md; fields may be added, never ren
                                        critical_shear_strain); same condition as effective_viscosity
         filtered_velocity (N, dim)     m/s, the low-pass filtered velocity of the shear rate
                                        (solver.shear_rate_filter > 0 with a yield-stress material only)
+        volume_fraction   (N,)         solid volume fraction phi      } only when a material is granular
+        effective_pressure (N,) Pa     p' of the mu(I) law            } (rheology.py); 0 outside the
+        flow_number       (N,)         inertial number I or viscous   } granular materials
+                                       number J (1e6 where p' = 0)
 
 With rigid bodies ([[body]], bodies.py) also::
 
@@ -58,6 +62,7 @@ from ..particles import Particles
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "number_density", "free_surface")
 BODY_SERIES = ("time", "step", "force_pressure", "force_viscous", "moment", "centre", "velocity")  # /bodies/<name>
 STATE_FIELDS = ("density", "frozen", "neighbour_reference")
+GRANULAR_FIELDS = ("volume_fraction", "effective_pressure", "flow_number")  # granular materials only
 
 
 class HDF5Writer:
@@ -127,6 +132,9 @@ class HDF5Writer:
                 g.create_dataset("shear_strain", data=particles.shear_strain, **self.opts)
             if particles.filtered_velocity is not None:  # solver.shear_rate_filter > 0 (rheology.py)
                 g.create_dataset("filtered_velocity", data=particles.filtered_velocity, **self.opts)
+            for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
+                if getattr(particles, k) is not None:
+                    g.create_dataset(k, data=getattr(particles, k), **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name

@@ -1,0 +1,160 @@
+#!/usr/bin/env python
+"""Dry granular column collapse with the mu(I) rheology: run-out, final height, deposit slope and stop time.
+
+A planar column L0 long and H0 = a L0 high of glass beads (cases/granular_collapse.toml: the mu(I) parameters
+of Jop, Forterre & Pouliquen 2006) is released from the back wall at t = 0. Reported against the published
+figures (tests/data/granular_collapse.md, after Lube et al. 2005, Lajeunesse et al. 2005, Sarlin et al. 2021,
+Lagree et al. 2011):
+
+* run-out r = (L_inf - L0) / L0 within 1.2 a .. 2.3 a (L_inf: the farthest grain's outer edge);
+* final height at the back wall H_inf (for a = 0.5 the top survives: H_inf = H0 within one spacing);
+* the steepest local slope of the deposit's surface (over 5 l0) against the repose angle atan(mu_s) + 2 deg;
+* the stop time: the earliest snapshot time t after which the 99th percentile of the grains' mean speed over
+  [t, t + 1 s] is below 1 mm/s and the front moves less than 2 mm (the project's "stopped" measure), against
+  2.5-5 sqrt(H0/g).
+
+    python scripts/granular_collapse.py                 # a = 0.5 and 2, L0 = 40 l0 (l0 = 5 mm)
+    python scripts/granular_collapse.py --aspect 0.5 --set solver.viscosity_average='"arithmetic"'
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
+from mps_cli.operators import FLUID  # noqa: E402
+from mps_cli.particles import build_particles  # noqa: E402
+from mps_cli.simulation import Simulation  # noqa: E402
+
+CASE = ROOT / "cases" / "granular_collapse.toml"
+ENVELOPE = (1.2, 2.3)  # r / a, the published band for a <= ~2 (tests/data/granular_collapse.md)
+STOP_SPEED = 1e-3  # m/s, 99th percentile of the mean speed over the window
+STOP_WINDOW = 1.0  # s
+STOP_FRONT = 2e-3  # m, front motion over the window
+SLOPE_WINDOW = 5  # spacings of the local-slope fit
+
+
+def make_case(aspect: float, cells: int = 40, l0: float = 0.005, end_time: float | None = None,
+              overrides: list[str] | None = None):
+    """The case file with a column of `cells` spacings long and `aspect` times as high, the tank sized for a run-out
+    of 2.5 a + 0.5 L0 past the column and 1.5 H0 high, run to 5 sqrt(H0/g) plus the stop window (or `end_time`)."""
+    raw = load_raw(CASE)
+    length = cells * l0
+    height = round(aspect * cells) * l0
+    raw["particles"]["spacing"] = l0
+    raw["fluid"][0]["max"] = [length, height]
+    raw["tank"]["max"] = [length * (1.5 + 2.5 * aspect), 1.5 * height]
+    raw["postprocess"]["boundary_a"] = length
+    raw["time"]["end_time"] = end_time or round(5.0 * math.sqrt(height / 9.81) + STOP_WINDOW + 0.1, 2)
+    raw["case"]["description"] = f"dry glass-bead column collapse, a = {aspect:g}"
+    raw = apply_overrides(raw, overrides or [])
+    return parse_case(raw, str(CASE))
+
+
+def surface_profile(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[np.ndarray, np.ndarray]:
+    """(column centres, top heights) in l0-wide columns from x = 0: the top grain's centre + l0/2 (NaN: empty)."""
+    cols = np.floor(x / l0).astype(int)
+    top = np.full(cols.max() + 1, np.nan)
+    for c in np.unique(cols):
+        top[c] = y[cols == c].max() + 0.5 * l0
+    return (np.arange(top.size) + 0.5) * l0, top
+
+
+def max_slope(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[float, float]:
+    """(steepest local slope in degrees, where (m)) of the surface, fitted over SLOPE_WINDOW + 1 occupied columns."""
+    xc, top = surface_profile(x, y, l0)
+    best, at = 0.0, float("nan")
+    for i in range(top.size - SLOPE_WINDOW):
+        seg = slice(i, i + SLOPE_WINDOW + 1)
+        if np.isnan(top[seg]).any():
+            continue
+        ang = math.degrees(math.atan(-np.polyfit(xc[seg], top[seg], 1)[0]))
+        if ang > best:
+            best, at = ang, float(xc[i + SLOPE_WINDOW // 2])
+    return best, at
+
+
+def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray):
+    """(t_stop or None, p99 mean speed (m/s) of the last full window): the earliest snapshot time t such that over
+    [t, t + STOP_WINDOW] the 99th percentile of the grains' mean speed is below STOP_SPEED and the front moves less
+    than STOP_FRONT."""
+    last = None
+    for i, t in enumerate(times):
+        j = np.flatnonzero(np.isclose(times, t + STOP_WINDOW, atol=1e-6))
+        if j.size == 0:
+            continue
+        j = int(j[0])
+        speed = np.linalg.norm(positions[j] - positions[i], axis=1) / STOP_WINDOW
+        last = float(np.percentile(speed, 99))
+        if last < STOP_SPEED and abs(front[j] - front[i]) < STOP_FRONT:
+            return float(t), last
+    return None, last
+
+
+def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[str] | None = None,
+            end_time: float | None = None) -> dict:
+    """Run one collapse in memory; returns the measures of the module docstring."""
+    case = make_case(aspect, cells, l0, end_time, overrides)
+    p = build_particles(case)
+    grains = np.flatnonzero(p.kind == FLUID)
+    length = cells * l0
+    height = float(p.position[grains, 1].max() + 0.5 * l0)
+    times, positions = [], []
+
+    def cb(parts, t, step):
+        times.append(t)
+        positions.append(parts.position[grains].copy())
+
+    Simulation(case, p, on_output=cb).run()
+    times = np.array(times)
+    front = np.array([x[:, 0].max() + 0.5 * l0 for x in positions])
+    final = positions[-1]
+    h_inf = float(final[final[:, 0] < 2 * l0, 1].max() + 0.5 * l0)
+    slope, slope_at = max_slope(final[:, 0], final[:, 1], l0)
+    t_stop, p99 = stop_time(times, positions, front)
+    t_ref = math.sqrt(height / 9.81)
+    mu_s = math.tan(math.radians(case.materials[0].rheology.friction_angle))
+    return {"aspect": aspect, "l0": l0, "L0": length, "H0": height, "runout": (front[-1] - length) / length,
+            "runout_over_a": (front[-1] - length) / length / aspect, "H_inf": h_inf, "max_slope_deg": slope,
+            "max_slope_at": slope_at, "repose_deg": math.degrees(math.atan(mu_s)), "t_stop": t_stop,
+            "t_stop_over_t_ref": None if t_stop is None else t_stop / t_ref, "t_ref": t_ref,
+            "p99_mean_speed_last": p99, "end_time": float(times[-1]), "times": times, "front": front}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--aspect", type=float, action="append", default=None, help="a = H0/L0, repeatable (default 0.5 2)")
+    ap.add_argument("--cells", type=int, default=40, help="L0 in spacings (default 40)")
+    ap.add_argument("--spacing", type=float, default=0.005, help="l0 (m, default 0.005)")
+    ap.add_argument("--end-time", type=float, default=None, help="s (default 5 sqrt(H0/g) + 1.1 s)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
+    a = ap.parse_args(argv)
+    aspects = a.aspect or [0.5, 2.0]
+    try:
+        for asp in aspects:
+            make_case(asp, a.cells, a.spacing, a.end_time, a.sets)  # a bad key or value: one line before any run
+    except CaseError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print("| a | L0 (m) | run-out r | r / a (1.2-2.3) | H_inf / H0 | steepest slope (deg; repose + 2) "
+          "| t_stop / sqrt(H0/g) (2.5-5) | p99 mean speed, last 1 s (mm/s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for asp in aspects:
+        m = measure(asp, a.cells, a.spacing, a.sets, a.end_time)
+        ts = "not stopped" if m["t_stop"] is None else f"{m['t_stop_over_t_ref']:.2f}"
+        print(f"| {asp:g} | {m['L0']:.3f} | {m['runout']:.3f} | {m['runout_over_a']:.2f} | {m['H_inf'] / m['H0']:.3f} "
+              f"| {m['max_slope_deg']:.1f} at x = {m['max_slope_at']:.3f} m ({m['repose_deg'] + 2:.1f}) | {ts} "
+              f"| {1e3 * m['p99_mean_speed_last']:.2f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

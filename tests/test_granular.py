@@ -1,0 +1,168 @@
+"""The granular (mu(I)) rheology: the law itself, the dilatancy's pore-pressure source, the case keys, and the dry
+column collapse against the published run-out envelope (tests/data/granular_collapse.md, whose sources are Lube et
+al. 2005, Lajeunesse et al. 2005, Sarlin et al. 2021, Lagree et al. 2011; parameters of Jop et al. 2006)."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mps_cli import rheology as rh
+from mps_cli.case import CaseError, load_raw, parse_case
+
+ROOT = Path(__file__).resolve().parent.parent
+GRANULAR = rh.GRANULAR
+
+
+def _kernel_args(**kw):
+    """Per-material arrays of one granular material (index 0) for the kernels."""
+    p = {"nu_base": 1e-5, "mu_s": 0.38, "dmu": 0.26, "x0": 0.3, "inertial": False, "d": 5e-4, "rho_s": 2450.0,
+         "eta_f": 1e-3, "big_k": 0.0, "phi_c": 0.585, "m": 1000.0, "nu_max": 1e9, "rho": 1900.0, **kw}
+    return {k: np.array([v]) for k, v in p.items()}
+
+
+def _viscosity(gamma, p_eff, phi, **kw):
+    a = _kernel_args(**kw)
+    n = len(gamma)
+    return rh.granular_viscosity(np.asarray(gamma, float), np.asarray(p_eff, float), np.asarray(phi, float),
+                                 np.zeros(n, np.int32), np.zeros(n, np.int8), np.zeros(n), np.array([GRANULAR]),
+                                 a["nu_base"], a["mu_s"], a["dmu"], a["x0"], a["inertial"], a["d"], a["rho_s"],
+                                 a["eta_f"], a["big_k"], a["phi_c"], a["m"], a["nu_max"], a["rho"])
+
+
+@pytest.mark.parametrize("inertial", [False, True])
+def test_the_viscosity_carries_the_mu_of_I_stress(inertial):
+    """Yielded (m gamma >> 1): rho (nu - nu_base) gamma = mu(I) p', mu(I) = mu_s + dmu I / (I0 + I), with I =
+    gamma d sqrt(rho_s/p') or J = eta_f gamma / p' (Jop et al. 2006; Boyer et al. 2011), to round-off."""
+    gamma = np.array([0.5, 5.0, 50.0, 500.0])
+    p = np.array([100.0, 1000.0, 300.0, 2000.0])
+    nu, number, tan_psi = _viscosity(gamma, p, np.full(4, 0.585), inertial=inertial)
+    c = 5e-4 * np.sqrt(2450.0 / p) if inertial else 1e-3 / p
+    i = c * gamma
+    np.testing.assert_allclose(number, i, rtol=1e-12)
+    mu = 0.38 + 0.26 * i / (0.3 + i)
+    np.testing.assert_allclose(1900.0 * (nu - 1e-5) * gamma, mu * p, rtol=1e-9)
+    assert np.all(tan_psi == 0.0)  # K = 0
+
+
+def test_the_viscosity_is_finite_at_rest_and_the_base_one_without_contact_stress():
+    """gamma -> 0: nu -> nu_base + (mu_s m + dmu c / I0) p' / rho (the regularised plug); p' = 0: nu_base."""
+    nu, number, _ = _viscosity([0.0, 0.0], [500.0, 0.0], [0.58, 0.58])
+    assert nu[0] == pytest.approx(1e-5 + (0.38 * 1000.0 + 0.26 * (1e-3 / 500.0) / 0.3) * 500.0 / 1900.0, rel=1e-12)
+    assert nu[1] == 1e-5
+    assert number[1] == rh.NUMBER_AT_ZERO_PRESSURE
+
+
+def test_dilatancy_angle_sign_and_friction():
+    """tan psi = K (phi - phi_c / (1 + sqrt(J))) (Pailha & Pouliquen 2009): dense dilates (> 0) and is stronger,
+    loose contracts (< 0) and is weaker, by tan psi p' in the static part."""
+    gamma, p = np.array([1.0, 1.0]), np.array([1000.0, 1000.0])
+    phi = np.array([0.62, 0.55])
+    nu, number, tan_psi = _viscosity(gamma, p, phi, big_k=4.0, m=1e6)
+    phi_eq = 0.585 / (1 + np.sqrt(number))
+    np.testing.assert_allclose(tan_psi, 4.0 * (phi - phi_eq), rtol=1e-12)
+    assert tan_psi[0] > 0 > tan_psi[1]
+    base, _, _ = _viscosity(gamma, p, phi, big_k=0.0, m=1e6)
+    np.testing.assert_allclose(1900.0 * (nu - base) * gamma, tan_psi * p, rtol=1e-6)
+
+
+def _dilatancy(u, stress, gamma, phi, modulus=1e6, dt=1e-3, big_k=4.0):
+    a = _kernel_args(big_k=big_k)
+    n = len(u)
+    return rh.dilatancy_pore_pressure(np.asarray(u, float), np.asarray(stress, float), np.asarray(gamma, float),
+                                      np.asarray(phi, float), np.zeros(n, np.int32), np.zeros(n, np.int8),
+                                      np.array([True]), a["big_k"], np.array([modulus]), a["phi_c"], a["inertial"],
+                                      a["d"], a["rho_s"], a["eta_f"], dt)
+
+
+def test_the_pore_pressure_source_is_solved_backward_euler():
+    """u_new = u + dt (-E_oed gamma K (phi - phi_eq(J(stress - u_new)))) to round-off; dense sand sucks (u falls),
+    loose sand under load gains pore pressure; a stiff skeleton (E_oed dt gamma K >> p') drives tan psi to zero."""
+    u = np.array([0.0, 0.0, 0.0])
+    stress = np.array([1000.0, 1000.0, 1000.0])
+    gamma = np.array([2.0, 2.0, 2.0])
+    phi = np.array([0.62, 0.55, 0.57])
+    e, dt = np.array([1e6, 1e6, 1e12]), 1e-3
+    new = np.array([_dilatancy(u[i:i + 1], stress[i:i + 1], gamma[i:i + 1], phi[i:i + 1], e[i], dt)[0]
+                    for i in range(3)])
+    j = 1e-3 * gamma / np.maximum(stress - new, 1e-300)
+    tan_psi = 4.0 * (phi - 0.585 / (1 + np.sqrt(j)))
+    np.testing.assert_allclose(new[:2], (u - dt * e * gamma * tan_psi)[:2], rtol=1e-9, atol=1e-9)
+    assert new[0] < 0 < new[1]
+    assert abs(tan_psi[2]) < 1e-6
+
+
+def test_volume_fraction_follows_the_dilation_rate():
+    phi = np.array([0.6, 0.6])
+    out = rh.dilate(phi, np.array([2.0, 2.0]), np.array([0.1, -0.1]), np.zeros(2, np.int32), np.zeros(2, np.int8),
+                    np.array([GRANULAR]), 0.01)
+    np.testing.assert_allclose(out, 0.6 * np.exp(-0.01 * 2.0 * np.array([0.1, -0.1])), rtol=1e-14)
+
+
+# ------------------------------------------------------------------ case keys
+def _case(**rheology):
+    raw = load_raw(ROOT / "cases" / "granular_collapse.toml")
+    raw["materials"]["beads"]["rheology"].update(rheology)
+    for k in [k for k, v in rheology.items() if v is None]:
+        del raw["materials"]["beads"]["rheology"][k]
+    return parse_case(raw, "granular_collapse.toml")
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"limit_friction_angle": 20.0}, "limit_friction_angle: must be > friction_angle"),
+    ({"reference_number": None}, "reference_number: missing required key"),
+    ({"grain_diameter": None}, "grain_diameter: missing required key (flow_number = \"inertial\""),
+    ({"consolidation_coefficient": 0.01}, "consolidation_coefficient: only used with pore_fluid = \"water\""),
+    ({"dilatancy": -1.0}, "dilatancy: must be >= 0"),
+    ({"volume_fraction": 0.9}, "volume_fraction: must lie in [0.3, 0.74]"),
+    ({"yield_stress": 10.0}, "yield_stress: only used with model = \"bingham\""),
+    ({"pore_fluid": "water"}, "consolidation_coefficient: missing required key"),
+])
+def test_bad_granular_keys_name_the_key(change, message):
+    with pytest.raises(CaseError) as exc:
+        _case(**change)
+    assert message in str(exc.value)
+
+
+def test_the_case_round_trips_through_case_toml():
+    from mps_cli.case import case_to_dict
+    case = _case()
+    again = parse_case(case_to_dict(case), "case.toml")
+    assert again.materials == case.materials
+
+
+# ------------------------------------------------------------------ dry column collapse
+def _script():
+    spec = importlib.util.spec_from_file_location("granular_collapse", ROOT / "scripts" / "granular_collapse.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def collapse_a05():
+    """a = 0.5, L0 = 40 l0 (the issue's minimum), l0 = 5 mm: 800 grains, to 5 sqrt(H0/g) + 1.1 s."""
+    return _script().measure(0.5)
+
+
+def test_dry_collapse_runs_out_within_the_published_envelope(collapse_a05):
+    """r = (L_inf - L0)/L0 within 1.2 a .. 2.3 a (Lube et al. 2005 to Lagree et al. 2011); at a = 0.5 the top of the
+    column survives (H_inf = H0 within one spacing; Lajeunesse et al. 2005: up to a = 0.7); no part of the deposit
+    steeper than the beads' repose angle atan(mu_s) = 20.9 deg + 2 deg (the issue's tolerance)."""
+    m = collapse_a05
+    print(f"\nr = {m['runout']:.3f} (r/a = {m['runout_over_a']:.2f}), H_inf = {m['H_inf']:.4f} m (H0 {m['H0']:.4f}), "
+          f"steepest {m['max_slope_deg']:.1f} deg, p99 mean speed last 1 s {1e3 * m['p99_mean_speed_last']:.2f} mm/s")
+    assert 1.2 * 0.5 <= m["runout"] <= 2.3 * 0.5
+    assert abs(m["H_inf"] - m["H0"]) <= m["l0"]
+    assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
+
+
+@pytest.mark.xfail(strict=True, reason="the deposit's surface creeps at about 8 mm/s (99th percentile) after the "
+                   "collapse: docs/limitations.md, 'Granular deposits creep'")
+def test_dry_collapse_stops_within_five_gravity_times(collapse_a05):
+    """Stopped (99th percentile of the mean speed over 1 s below 1 mm/s, the front within 2 mm) within 2.5-5
+    sqrt(H0/g) (Lajeunesse et al. 2005: about 3 sqrt(H0/g))."""
+    m = collapse_a05
+    assert m["t_stop"] is not None and 2.5 <= m["t_stop_over_t_ref"] <= 5.0
