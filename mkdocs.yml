@@ -41,6 +41,7 @@ nav:
       - Terzaghi consolidation: validation/terzaghi.md
       - Liquefied sand blocks: validation/sand-blocks.md
       - Bingham slump: validation/bingham-slump.md
+      - Granular collapse: validation/granular-collapse.md
       - hamada1998: validation/hamada1998.md
       - hamada1998_liquefied: validation/hamada1998-liquefied.md
       - SPHERIC Test 6 (moving square): validation/spheric-test6.md
