@@ -131,7 +131,8 @@ def case_info(case: Case) -> str:
         if r.granular:
             number = (f"I = gamma_dot {r.grain_diameter:g} m sqrt({r.grain_density:g} kg/m^3 / p')"
                       if r.flow_number == "inertial" else f"J = {r.fluid_viscosity:g} Pa s gamma_dot / p'")
-            lines.append(f"    granular: mu(I) from tan({r.friction_angle:g}) to tan({r.limit_friction_angle:g} deg), "
+            law = "mu(I)" if r.flow_number == "inertial" else "mu(J)"
+            lines.append(f"    granular: {law} from tan({r.friction_angle:g}) to tan({r.limit_friction_angle:g} deg), "
                          f"{r.flow_number} number {number}, reference {r.reference_number:g}; phi0 = "
                          f"{r.volume_fraction:g}, phi_c = {r.critical_volume_fraction:g}, dilatancy K = {r.dilatancy:g}; "
                          f"m = {r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s")

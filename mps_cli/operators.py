@@ -113,6 +113,25 @@ def pair_viscosity(nu_i, nu_j, rho_i, rho_j, mode):
     return 2.0 * mu_i * mu_j / (mu_i + mu_j) / rho_i
 
 
+@njit(cache=True, inline="always")
+def granular_pair_viscosity(nu_i, nu_j, rho_i, rho_j, s_i, s_j):
+    """Kinematic viscosity (m^2/s) between two granular particles with effective pressures s_i, s_j > 0 (Pa), felt
+    by i: ((s_i + s_j) / 2) H(mu_i / s_i, mu_j / s_j) / rho_i, H the harmonic mean, mu = nu rho.
+
+    A granular particle's viscosity is its effective pressure times a factor of its shear rate (rheology.py,
+    "Granular sand"): the pair takes the mean pressure, which is the pressure half-way between them where it varies
+    linearly (the stress the pair carries across the plane between them), and the harmonic mean of the rate factors,
+    so that a yielded particle next to a plug still shears (as the harmonic mode does for the Bingham law). The
+    plain harmonic mean of the viscosities would take the harmonic mean of the pressures too, 25% below the pressure
+    between the free-surface row (l0/2 deep) and the one under it (3 l0 / 2), and a dry surface layer would slide
+    off any slope steeper than about 17 deg for mu_s = tan 20.9 deg. Where s_i = s_j it is the harmonic mode's."""
+    a = nu_i * rho_i / s_i
+    b = nu_j * rho_j / s_j
+    if a + b <= 0.0:
+        return 0.0
+    return 0.5 * (s_i + s_j) * 2.0 * a * b / (a + b) / rho_i
+
+
 @njit(cache=True, parallel=PRANGE)
 def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mode):
     """a_i = <nu lap u>_i = (2d / (n0 lambda)) sum_j nu_ij (u_j - u_i) w_ij (m/s^2).

@@ -177,7 +177,8 @@ class Stepper:
         # 2. effective viscosity of flow-dependent materials, implicit viscous solve; None (old path) when unused
         self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
         self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
-                                               s.max_iterations, s.linear_solver, s.viscous_tolerance)
+                                               s.max_iterations, s.linear_solver, s.viscous_tolerance,
+                                               coupled=rheo.granular_active(case))
                         if s.viscosity_scheme == "implicit" else None)
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
@@ -275,7 +276,7 @@ class Stepper:
                 if s.viscous_pressure == "previous":  # neighbour-averaged (viscous.py)
                     acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
-                                                  self.gravity, dt, acc_prev)
+                                                  self.gravity, dt, acc_prev, p.effective_pressure)
             if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
                 u_solved = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
                 bodies.viscous_force(p.position, u_solved, p.kind, p.viscosity, p.density, start, index, c.re_lap,

@@ -51,6 +51,22 @@ disordered arrangement of very viscous sand) then cancels, where the average
 lets it through every step (docs/limitations.md). With ``"none"`` the
 solve sees u + dt g only (the split of earlier versions).
 
+Granular materials (``rheology.model = "granular"``; ``coupled``): the Laplacian pair form above acts as the
+stress nu G (G the velocity gradient), which is not symmetric and carries only half the deviatoric stress
+2 nu D of a pure shear (extension along one axis, compression along the other): for a granular material, whose
+viscosity is its friction over the shear rate, the frictional strength in that mode would be mu p' / 2 and a
+heap would spread at its yield stress. Between two granular particles, and between a granular particle and a
+wall, the pair term is therefore the central one,
+
+    (d + 2) (2d / (n0 lambda)) nu_ij ((u_j - u_i) . e_ij) e_ij w_ij,      e_ij = r_ij / |r_ij|,
+
+whose stress for a linear velocity field is nu (G + G^T + tr(G) I): 2 nu D for a divergence-free field (the
+isotropic fourth moment of the weights; on a square lattice within 10%: tests/test_granular.py), and which
+vanishes for a rigid rotation. For constant nu it is nu lap u + 2 nu grad(div u). Every other pair keeps the
+Laplacian form. The components are then coupled: one symmetric positive definite system of m d unknowns
+(:func:`_fill_coupled`), solved with the same solver. The viscous force on rigid bodies is still summed with the
+Laplacian pair form.
+
 Boundaries: wall and dummy particles are Dirichlet, u* = their own velocity
 (no slip on the fixed walls, u = 0). With ``viscosity_average = "particle"``
 a fluid particle with nu_i = 0 has no viscous coupling of its own; it is
@@ -87,7 +103,7 @@ from numba import njit, prange
 
 from .jit import PRANGE
 from .linsolve import make_solver
-from .operators import FLUID, pair_viscosity, distance2, weight
+from .operators import FLUID, granular_pair_viscosity, pair_viscosity, distance2, weight
 
 TOLERANCE = 1e-10  # default relative residual of each component's solve (solver.viscous_tolerance)
 SCALE_INVERSE_VISCOSITY, SCALE_DENSITY = 0, 1
@@ -120,9 +136,10 @@ def _count(pos, rows, row_of, start, index, re, nnz):
 
 
 @njit(cache=True, parallel=PRANGE)
-def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, indptr, cols, vals, rhs):
+def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, indptr, cols, vals, rhs, stress):
     """Row r of the scaled matrix (module docstring) and its right-hand side, (m, dim), from the known
-    velocities `known` (u + dt g for fluid particles, the wall velocity for walls)."""
+    velocities `known` (u + dt g for fluid particles, the wall velocity for walls). Two fluid particles that both
+    have an effective pressure `stress` > 0 (granular, Pa) act with ``granular_pair_viscosity`` in the harmonic mode."""
     dim = pos.shape[1]
     for r in prange(rows.shape[0]):
         i = rows[r]
@@ -141,7 +158,11 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
             if d2 <= 0.0 or d2 >= re * re:
                 continue
             w = weight(math.sqrt(d2), re)
-            if kind[j] == FLUID or nu[j] > 0.0:  # a wall with a viscosity of its own (rheology.wall_viscosity)
+            if mode == 2 and stress[i] > 0.0 and (stress[j] > 0.0 or kind[j] != FLUID):
+                # granular: the pair's mean pressure; a wall acts with the particle's own viscosity (its friction)
+                nij = nu[i] if kind[j] != FLUID else granular_pair_viscosity(nu[i], nu[j], rho[i], rho[j], stress[i],
+                                                                              stress[j])
+            elif kind[j] == FLUID or nu[j] > 0.0:  # a wall with a viscosity of its own (rheology.wall_viscosity)
                 nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
             else:
                 nij = nu[i]
@@ -155,6 +176,66 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
                 for d in range(dim):
                     rhs[r, d] += a * known[j, d]
         vals[indptr[r]] = diag
+
+
+@njit(cache=True, parallel=PRANGE)
+def _fill_coupled(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, stress, count, indptr, cols,
+                  vals, rhs):
+    """The coupled (all components in one) scaled matrix and right-hand side (m dim,) of the granular path (module
+    docstring, "Granular materials"): unknown k = r dim + a is component a of particle rows[r]; particle r's scalar
+    rows hold its diagonal block, then one block per unknown neighbour (count[r] blocks in all). A pair of granular
+    particles, or a granular particle and a wall, couples through the central block (d + 2) e e^T, every other pair
+    through the identity, with the pair viscosities of :func:`_fill`."""
+    dim = pos.shape[1]
+    for r in prange(rows.shape[0]):
+        i = rows[r]
+        s = 1.0 / nu[i] if mode == 0 else rho[i]
+        dblk = np.zeros((dim, dim))
+        rb = np.zeros(dim)
+        for a in range(dim):
+            dblk[a, a] = s
+            rb[a] = s * known[i, a]
+        nb = 1  # blocks written so far in this particle's rows (the diagonal one first)
+        e = np.zeros(dim)
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if j == i:
+                continue
+            d2 = distance2(pos, i, j)
+            if d2 <= 0.0 or d2 >= re * re:
+                continue
+            rr = math.sqrt(d2)
+            w = weight(rr, re)
+            central = mode == 2 and stress[i] > 0.0 and (stress[j] > 0.0 or kind[j] != FLUID)
+            if central:
+                nij = nu[i] if kind[j] != FLUID else granular_pair_viscosity(nu[i], nu[j], rho[i], rho[j], stress[i],
+                                                                              stress[j])
+            elif kind[j] == FLUID or nu[j] > 0.0:
+                nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
+            else:
+                nij = nu[i]
+            c = s * coef * nij * w
+            for a in range(dim):
+                e[a] = (pos[j, a] - pos[i, a]) / rr
+            rj = row_of[j]
+            for a in range(dim):
+                for b in range(dim):
+                    blk = c * (dim + 2.0) * e[a] * e[b] if central else (c if a == b else 0.0)
+                    dblk[a, b] += blk
+                    if rj >= 0:
+                        k = indptr[r * dim + a] + nb * dim + b
+                        cols[k] = rj * dim + b
+                        vals[k] = -blk
+                    else:  # Dirichlet neighbour: its (new) velocity goes to the right-hand side
+                        rb[a] += blk * known[j, b]
+            if rj >= 0:
+                nb += 1
+        for a in range(dim):
+            for b in range(dim):
+                k = indptr[r * dim + a] + b
+                cols[k] = r * dim + b
+                vals[k] = dblk[a, b]
+            rhs[r * dim + a] = rb[a]
 
 
 @njit(cache=True, parallel=PRANGE)
@@ -203,7 +284,7 @@ class ImplicitViscosity:
     """Backward-Euler viscous prediction u*, x* (module docstring)."""
 
     def __init__(self, dim: int, n0_lap: float, lam: float, re_lap: float, visc_mode: int, max_iterations: int = 2000,
-                 linear_solver: str = "cg", tolerance: float = TOLERANCE):
+                 linear_solver: str = "cg", tolerance: float = TOLERANCE, coupled: bool = False):
         self.coef = 2.0 * dim / (n0_lap * lam)  # 1/m^2
         self.re = re_lap  # m
         self.mode = visc_mode  # 0 particle, 1 arithmetic, 2 harmonic (stepper.VISCOSITY_MODES)
@@ -213,8 +294,9 @@ class ImplicitViscosity:
         self.iterations = 0  # of the last step, all components
         self.residual = 0.0  # largest relative residual of the last step
         self.direct_fallbacks = 0
+        self.coupled = coupled  # granular materials: the coupled system with central pair blocks (module docstring)
 
-    def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None):
+    def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None, stress=None):
         """(A, rhs (m, dim), rows, known): the scaled CSR matrix over the unknown particles `rows`, its right-hand
         sides and the known velocities u + dt (g + acc) (fluid; acc (n, dim) m/s^2, zero if None) / wall velocity
         (walls)."""
@@ -230,12 +312,34 @@ class ImplicitViscosity:
         cols, vals = np.empty(nnz, dtype=np.int32), np.empty(nnz)
         rhs = np.empty((m, pos.shape[1]))
         _fill(pos, kind, nu, rho, rows, row_of, known, start, index, self.re, dt * self.coef, self.mode,
-              indptr, cols, vals, rhs)
+              indptr, cols, vals, rhs, np.zeros(pos.shape[0]) if stress is None else stress)
         return sp.csr_matrix((vals, cols, indptr), shape=(m, m)), rhs, rows, known
 
-    def velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None) -> np.ndarray:
-        """u* (m/s): the backward-Euler viscous, gravity (and `acc`) update of every fluid particle; walls keep theirs."""
-        A, rhs, rows, known = self.system(pos, vel, kind, nu, rho, start, index, gravity, dt, acc)
+    def coupled_system(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc, stress):
+        """(A, rhs (m dim,), rows, known): the coupled system of :func:`_fill_coupled`."""
+        known = _known(vel, kind, gravity, np.zeros_like(vel) if acc is None else acc, dt)
+        rows = np.flatnonzero(_unknowns(kind, nu, self.mode))
+        row_of = np.full(pos.shape[0], -1, dtype=np.int64)
+        row_of[rows] = np.arange(rows.size)
+        m, dim = rows.size, pos.shape[1]
+        count = np.zeros(m + 1, dtype=np.int64)
+        _count(pos, rows, row_of, start, index, self.re, count)
+        per_row = np.repeat(dim * count[1:], dim)  # each scalar row: dim entries per block of its particle
+        indptr = np.zeros(m * dim + 1, dtype=np.int64)
+        np.cumsum(per_row, out=indptr[1:])
+        nnz = int(indptr[-1])
+        cols, vals = np.empty(nnz, dtype=np.int32), np.empty(nnz)
+        rhs = np.empty(m * dim)
+        _fill_coupled(pos, kind, nu, rho, rows, row_of, known, start, index, self.re, dt * self.coef, self.mode,
+                      np.zeros(pos.shape[0]) if stress is None else stress, count, indptr, cols, vals, rhs)
+        return sp.csr_matrix((vals, cols, indptr), shape=(m * dim, m * dim)), rhs, rows, known
+
+    def velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None, stress=None) -> np.ndarray:
+        """u* (m/s): the backward-Euler viscous, gravity (and `acc`) update of every fluid particle; walls keep theirs.
+        `stress` (n,) Pa: the effective pressure of granular particles (0 elsewhere; :func:`_fill`)."""
+        if self.coupled:
+            return self._coupled_velocity(pos, vel, kind, nu, rho, start, index, gravity, dt, acc, stress)
+        A, rhs, rows, known = self.system(pos, vel, kind, nu, rho, start, index, gravity, dt, acc, stress)
         u_star = known
         self.iterations, self.residual = 0, 0.0
         if rows.size == 0:
@@ -254,12 +358,30 @@ class ImplicitViscosity:
             u_star[rows, d] = x
         return u_star
 
-    def predict(self, pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc=None):
+    def _coupled_velocity(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc, stress) -> np.ndarray:
+        """:meth:`velocity` through the coupled system (one solve of m dim unknowns)."""
+        A, rhs, rows, known = self.coupled_system(pos, vel, kind, nu, rho, start, index, gravity, dt, acc, stress)
+        u_star = known
+        self.iterations, self.residual = 0, 0.0
+        if rows.size == 0:
+            return u_star
+        dim = pos.shape[1]
+        x0 = np.ascontiguousarray(known[rows].reshape(-1))
+        x, its, r = self.solver.solve(A, rhs, x0)
+        if not (r <= self.tolerance) or its >= self.max_iterations:
+            x = make_solver("direct", self.tolerance, 1).solve(A, rhs, x0)[0]
+            self.direct_fallbacks += 1
+            r = float(np.linalg.norm(rhs - A @ x) / max(np.linalg.norm(rhs), 1e-300))
+        self.iterations, self.residual = int(its), float(r)
+        u_star[rows] = x.reshape(-1, dim)
+        return u_star
+
+    def predict(self, pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc=None, stress=None):
         """(u*, x*): u* from :meth:`velocity`, x* = x + dt u* for fluid particles (walls stay).
 
         `pressure_acc` (n, dim), m/s^2: the last step's pressure acceleration -grad P^n / rho (module docstring,
         "Pressure in the viscous solve"); it takes part in the viscous solve and is taken off u* afterwards."""
-        u_star = self.velocity(pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc)
+        u_star = self.velocity(pos, vel, kind, nu, rho, start, index, gravity, dt, pressure_acc, stress)
         fluid = kind == FLUID
         if pressure_acc is not None:
             u_star[fluid] -= dt * pressure_acc[fluid]

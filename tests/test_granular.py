@@ -101,6 +101,21 @@ def test_volume_fraction_follows_the_dilation_rate():
     np.testing.assert_allclose(out, 0.6 * np.exp(-0.01 * 2.0 * np.array([0.1, -0.1])), rtol=1e-14)
 
 
+def test_granular_pair_viscosity_takes_the_mean_pressure():
+    """Between granular particles nu_ij = ((s_i + s_j)/2) H(nu_i/s_i, nu_j/s_j) (operators.granular_pair_viscosity):
+    the harmonic mode's value where the pressures are equal; for the free-surface row (p' = rho g l0/2) and the row
+    under it (3/2 rho g l0) at the same rate factor, the pressure between them, rho g l0, where the harmonic mean of
+    the viscosities would give 3/4 of it."""
+    from mps_cli.operators import granular_pair_viscosity, pair_viscosity
+    assert granular_pair_viscosity(2.0, 3.0, 1900.0, 1900.0, 500.0, 500.0) == pytest.approx(
+        pair_viscosity(2.0, 3.0, 1900.0, 1900.0, 2), rel=1e-14)
+    f = 0.01  # nu / p', m^2/(s Pa)
+    s_top, s_below = 0.5, 1.5
+    nij = granular_pair_viscosity(f * s_top, f * s_below, 1470.0, 1470.0, s_top, s_below)
+    assert nij == pytest.approx(f * 1.0, rel=1e-14)
+    assert pair_viscosity(f * s_top, f * s_below, 1470.0, 1470.0, 2) == pytest.approx(f * 0.75, rel=1e-14)
+
+
 # ------------------------------------------------------------------ case keys
 def _case(**rheology):
     raw = load_raw(ROOT / "cases" / "granular_collapse.toml")
