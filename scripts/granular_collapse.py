@@ -8,7 +8,8 @@ Lagree et al. 2011):
 
 * run-out r = (L_inf - L0) / L0 within 1.2 a .. 2.3 a (L_inf: the farthest grain's outer edge);
 * final height at the back wall H_inf (for a = 0.5 the top survives: H_inf = H0 within one spacing);
-* the steepest local slope of the deposit's surface (over 5 l0) against the repose angle atan(mu_s) + 2 deg;
+* the steepest local slope of the deposit's surface (a line through 11 columns, 10 l0, of the surface profile
+  averaged over the last 0.5 s) against the repose angle atan(mu_s) + 2 deg;
 * the stop time: the earliest snapshot time t after which the 99th percentile of the grains' mean speed over
   [t, t + 1 s] is below 1 mm/s and the front moves less than 2 mm (the project's "stopped" measure), against
   2.5-5 sqrt(H0/g).
@@ -39,7 +40,8 @@ ENVELOPE = (1.2, 2.3)  # r / a, the published band for a <= ~2 (tests/data/granu
 STOP_SPEED = 1e-3  # m/s, 99th percentile of the mean speed over the window
 STOP_WINDOW = 1.0  # s
 STOP_FRONT = 2e-3  # m, front motion over the window
-SLOPE_WINDOW = 5  # spacings of the local-slope fit
+SLOPE_WINDOW = 10  # spacings of the local-slope fit (over 5 l0 one particle l0/2 out of place moves it by 6 deg)
+SLOPE_AVERAGE = 0.5  # s: the surface profile averaged over the snapshots of the run's last SLOPE_AVERAGE seconds
 
 
 def make_case(aspect: float, cells: int = 40, l0: float = 0.005, end_time: float | None = None,
@@ -68,9 +70,13 @@ def surface_profile(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[np.ndarray
     return (np.arange(top.size) + 0.5) * l0, top
 
 
-def max_slope(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[float, float]:
-    """(steepest local slope in degrees, where (m)) of the surface, fitted over SLOPE_WINDOW + 1 occupied columns."""
-    xc, top = surface_profile(x, y, l0)
+def max_slope(x: np.ndarray, y: np.ndarray, l0: float, top=None) -> tuple[float, float]:
+    """(steepest local slope in degrees, where (m)) of the surface, fitted over SLOPE_WINDOW + 1 occupied columns;
+    `top`: a surface profile of the columns from x = 0 to use instead of that of (x, y)."""
+    xc, top_xy = surface_profile(x, y, l0)
+    if top is None:
+        top = top_xy
+    xc = (np.arange(len(top)) + 0.5) * l0
     best, at = 0.0, float("nan")
     for i in range(top.size - SLOPE_WINDOW):
         seg = slice(i, i + SLOPE_WINDOW + 1)
@@ -118,13 +124,22 @@ def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[s
     front = np.array([x[:, 0].max() + 0.5 * l0 for x in positions])
     final = positions[-1]
     h_inf = float(final[final[:, 0] < 2 * l0, 1].max() + 0.5 * l0)
-    slope, slope_at = max_slope(final[:, 0], final[:, 1], l0)
+    # the surface profile averaged over the last SLOPE_AVERAGE seconds (the particle jitter averaged out)
+    late = [surface_profile(x[:, 0], x[:, 1], l0)[1] for t, x in zip(times, positions) if t >= times[-1] - SLOPE_AVERAGE - 1e-9]
+    width = max(len(tp) for tp in late)
+    stack = np.full((len(late), width), np.nan)
+    for k, tp in enumerate(late):
+        stack[k, : len(tp)] = tp
+    with np.errstate(all="ignore"):
+        mean_top = np.where(np.isnan(stack).any(axis=0), np.nan, np.nanmean(stack, axis=0))
+    slope, slope_at = max_slope(final[:, 0], final[:, 1], l0, mean_top)
+    slope_now = max_slope(final[:, 0], final[:, 1], l0)[0]
     t_stop, p99 = stop_time(times, positions, front)
     t_ref = math.sqrt(height / 9.81)
     mu_s = math.tan(math.radians(case.materials[0].rheology.friction_angle))
     return {"aspect": aspect, "l0": l0, "L0": length, "H0": height, "runout": (front[-1] - length) / length,
             "runout_over_a": (front[-1] - length) / length / aspect, "H_inf": h_inf, "max_slope_deg": slope,
-            "max_slope_at": slope_at, "repose_deg": math.degrees(math.atan(mu_s)), "t_stop": t_stop,
+            "max_slope_at": slope_at, "max_slope_last_snapshot_deg": slope_now, "repose_deg": math.degrees(math.atan(mu_s)), "t_stop": t_stop,
             "t_stop_over_t_ref": None if t_stop is None else t_stop / t_ref, "t_ref": t_ref,
             "p99_mean_speed_last": p99, "end_time": float(times[-1]), "times": times, "front": front}
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """The slope a granular deposit stands at, from a run directory: per snapshot, the mean slope of the material's
 surface where it lies between 10% and 90% of its initial height (a least-squares line through the tops of the
-l0-wide columns there), the steepest local slope (over 5 l0, scripts/granular_collapse.py) and the 99th
+l0-wide columns there), the steepest local slope (over 10 l0 of the surface at the instant, scripts/granular_collapse.py) and the 99th
 percentile of the grains' mean speed over the last 1 s.
 
     mps run cases/granular_drained_slope.toml --out runs/slope

@@ -120,9 +120,9 @@ def main(argv=None) -> int:
         m = measure(c, k, a.end_time, a.sets)
         res[(c, m["K"])] = m
         fmt = (lambda v: "-" if v is None else f"{1e3 * v:.2f}")
+        stop = "moving" if m["front_stop"] is None else f"{m['front_stop']:.1f}"
         print(f"| {c} | {m['K']:g} | {m['runout_rel']:.3f} | {m['basal_min']:.1f} / {m['basal_max']:.1f} | "
-              f"{'moving' if m['front_stop'] is None else f'{m['front_stop']:.1f}'} | {fmt(m['p99_at_5'])} / "
-              f"{fmt(m['p99_end'])} at {m['end_time']:g} s |", flush=True)
+              f"{stop} | {fmt(m['p99_at_5'])} / {fmt(m['p99_end'])} at {m['end_time']:g} s |", flush=True)
     ks = sorted({k for (_, k) in res})
     for k in ks:
         if ("loose", k) in res and ("dense", k) in res:

@@ -165,7 +165,8 @@ def collapse_a05():
 def test_dry_collapse_runs_out_within_the_published_envelope(collapse_a05):
     """r = (L_inf - L0)/L0 within 1.2 a .. 2.3 a (Lube et al. 2005 to Lagree et al. 2011); at a = 0.5 the top of the
     column survives (H_inf = H0 within one spacing; Lajeunesse et al. 2005: up to a = 0.7); no part of the deposit
-    steeper than the beads' repose angle atan(mu_s) = 20.9 deg + 2 deg (the issue's tolerance)."""
+    steeper than the beads' repose angle atan(mu_s) = 20.9 deg + 2 deg (the issue's tolerance), the local slope
+    taken over 10 l0 of the surface profile averaged over the last 0.5 s (scripts/granular_collapse.py)."""
     m = collapse_a05
     print(f"\nr = {m['runout']:.3f} (r/a = {m['runout_over_a']:.2f}), H_inf = {m['H_inf']:.4f} m (H0 {m['H0']:.4f}), "
           f"steepest {m['max_slope_deg']:.1f} deg, p99 mean speed last 1 s {1e3 * m['p99_mean_speed_last']:.2f} mm/s")
@@ -174,10 +175,68 @@ def test_dry_collapse_runs_out_within_the_published_envelope(collapse_a05):
     assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="the deposit's surface creeps at about 8 mm/s (99th percentile) after the "
+@pytest.mark.xfail(strict=True, reason="the deposit creeps at about 6-9 mm/s (99th percentile) after the "
                    "collapse: docs/limitations.md, 'Granular deposits creep'")
 def test_dry_collapse_stops_within_five_gravity_times(collapse_a05):
     """Stopped (99th percentile of the mean speed over 1 s below 1 mm/s, the front within 2 mm) within 2.5-5
     sqrt(H0/g) (Lajeunesse et al. 2005: about 3 sqrt(H0/g))."""
     m = collapse_a05
     assert m["t_stop"] is not None and 2.5 <= m["t_stop_over_t_ref"] <= 5.0
+
+
+# ------------------------------------------------------------------ the coupled (central) viscous term
+def _lattice(n=12, l0=0.01):
+    from mps_cli.neighbors import neighbor_lists
+    g = (np.arange(n) + 0.5) * l0
+    pos = np.ascontiguousarray(np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2))
+    start, index, *_ = neighbor_lists(pos, 3.1 * l0 + 1e-9, 2.1 * l0 + 1e-9, (0, 0))
+    return pos, start, index
+
+
+def _viscous(l0=0.01):
+    from mps_cli.operators import lattice_constants
+    from mps_cli.viscous import ImplicitViscosity
+    n0, lam, _ = lattice_constants(3.1 * l0, l0, 2)
+    return ImplicitViscosity(2, n0, lam, 3.1 * l0, 2, 2000, "cg", 1e-12, coupled=True)
+
+
+def test_the_coupled_system_is_symmetric_and_without_granular_pairs_is_the_componentwise_one():
+    """The coupled matrix (viscous._fill_coupled) is symmetric; with no granular pair (effective pressure 0) its
+    solution is the per-component solve's (the Laplacian pair form), to the solver tolerance."""
+    pos, start, index = _lattice()
+    n = len(pos)
+    rng = np.random.default_rng(1)
+    kind = np.zeros(n, np.int8)
+    nu = 10.0 ** rng.uniform(-2, 1, n)
+    rho = np.full(n, 1900.0)
+    vel = rng.normal(size=(n, 2))
+    g = np.array([0.0, -9.8])
+    v = _viscous()
+    A, *_ = v.coupled_system(pos, vel, kind, nu, rho, start, index, g, 1e-3, None, rng.uniform(10, 1000, n))
+    assert abs(A - A.T).max() <= 1e-12 * abs(A).max()
+    coupled = v.velocity(pos, vel, kind, nu, rho, start, index, g, 1e-3, None, np.zeros(n))
+    v.coupled = False
+    plain = v.velocity(pos, vel, kind, nu, rho, start, index, g, 1e-3, None, np.zeros(n))
+    np.testing.assert_allclose(coupled, plain, rtol=0, atol=1e-9 * abs(plain).max())
+
+
+def test_the_central_term_has_no_force_for_a_rigid_rotation_and_gives_the_laplacian_of_a_solenoidal_field():
+    """Central pair term (d + 2) c nu ((u_j - u_i) . e) e w: zero for u = Omega x r (objective); for the
+    divergence-free u = (y^2, 0) at an interior particle of a square lattice nu lap u = (2 nu, 0) within 10% (the
+    lattice's fourth moments are not isotropic)."""
+    l0 = 0.01
+    pos, start, index = _lattice(l0=l0)
+    n = len(pos)
+    kind = np.zeros(n, np.int8)
+    nu, rho, stress = np.ones(n), np.full(n, 1000.0), np.full(n, 100.0)
+    v = _viscous(l0)
+    dt = 1.0
+    centre = np.argmin(np.linalg.norm(pos - pos.mean(0), axis=1))
+    for field, expected in (((lambda x, y: np.stack([-y, x], 1)), (0.0, 0.0)),
+                            ((lambda x, y: np.stack([y * y, 0 * x], 1)), (2.0, 0.0))):
+        u = field(pos[:, 0] - pos[centre, 0], pos[:, 1] - pos[centre, 1])
+        A, *_ = v.coupled_system(pos, np.zeros((n, 2)), kind, nu, rho, start, index, np.zeros(2), dt, None, stress)
+        # row block of the centre: (A u)_i / rho_i = u_i - dt (viscous term)_i
+        au = (A @ u.reshape(-1)).reshape(-1, 2)[centre] / 1000.0
+        term = (u[centre] - au) / dt
+        np.testing.assert_allclose(term, expected, rtol=0.1, atol=1e-9)
