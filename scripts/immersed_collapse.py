@@ -103,6 +103,8 @@ def main(argv=None) -> int:
     ap.add_argument("--end-time", type=float, default=None, help="s (default the case's 10 s)")
     ap.add_argument("--no-zero", action="store_true", help="skip the K = 0 runs")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
+    ap.add_argument("--save", type=Path, default=None, help="write each run's front and basal u_e against time "
+                    "(CSV) into this folder")
     a = ap.parse_args(argv)
     cols = [a.only] if a.only else list(COLUMNS)
     variants = [(c, None) for c in cols] + ([] if a.no_zero else [(c, 0.0) for c in cols])
@@ -119,6 +121,10 @@ def main(argv=None) -> int:
     for c, k in variants:
         m = measure(c, k, a.end_time, a.sets)
         res[(c, m["K"])] = m
+        if a.save is not None:
+            a.save.mkdir(parents=True, exist_ok=True)
+            np.savetxt(a.save / f"{c}_K{m['K']:g}.csv", np.column_stack([m["times"], m["front"], m["basal"]]),
+                       delimiter=",", header="time_s,front_m,basal_excess_pore_pressure_Pa", comments="")
         fmt = (lambda v: "-" if v is None else f"{1e3 * v:.2f}")
         stop = "moving" if m["front_stop"] is None else f"{m['front_stop']:.1f}"
         print(f"| {c} | {m['K']:g} | {m['runout_rel']:.3f} | {m['basal_min']:.1f} / {m['basal_max']:.1f} | "

@@ -141,11 +141,18 @@ def test_bad_granular_keys_name_the_key(change, message):
     assert message in str(exc.value)
 
 
-def test_the_case_round_trips_through_case_toml():
-    from mps_cli.case import case_to_dict
-    case = _case()
-    again = parse_case(case_to_dict(case), "case.toml")
-    assert again.materials == case.materials
+@pytest.mark.parametrize("name", ["granular_collapse", "granular_drained_slope", "immersed_collapse",
+                                  "hamada1998_granular"])
+def test_the_granular_cases_round_trip_through_case_toml(name):
+    """What a run writes as case.toml (every key resolved) parses back to the same case."""
+    import tomllib
+
+    import tomli_w
+
+    from mps_cli.case import case_to_dict, load_case
+    case = load_case(ROOT / "cases" / f"{name}.toml")
+    again = parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "case.toml")
+    assert again == case
 
 
 # ------------------------------------------------------------------ dry column collapse
@@ -240,3 +247,20 @@ def test_the_central_term_has_no_force_for_a_rigid_rotation_and_gives_the_laplac
         au = (A @ u.reshape(-1)).reshape(-1, 2)[centre] / 1000.0
         term = (u[centre] - au) / dt
         np.testing.assert_allclose(term, expected, rtol=0.1, atol=1e-9)
+
+
+def test_the_immersed_columns_hold_the_same_grain_volume():
+    """scripts/immersed_collapse.py: Rondon et al.'s loose (phi0 0.55, H0 4.8 cm) and dense (0.60, 4.2 cm) columns of
+    one grain volume, with their mixture densities phi rho_p + (1 - phi) rho_f."""
+    spec = importlib.util.spec_from_file_location("immersed_collapse", ROOT / "scripts" / "immersed_collapse.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    vol = {}
+    for col in ("loose", "dense"):
+        case = mod.make_case(col)
+        r = case.materials[0].rheology
+        blk = case.blocks[0]
+        vol[col] = r.volume_fraction * (blk.max[0] - blk.min[0]) * (blk.max[1] - blk.min[1])
+        assert case.materials[0].density == pytest.approx(r.volume_fraction * 2500 + (1 - r.volume_fraction) * 1000)
+    assert vol["dense"] == pytest.approx(vol["loose"], rel=0.05)
+    assert mod.make_case("dense", dilatancy=0.0).materials[0].rheology.dilatancy == 0.0
