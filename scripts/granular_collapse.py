@@ -70,6 +70,18 @@ def surface_profile(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[np.ndarray
     return (np.arange(top.size) + 0.5) * l0, top
 
 
+def deposit_front(x: np.ndarray, l0: float) -> float:
+    """x (m) of the outer edge of the deposit: the end of the unbroken run of occupied l0-wide columns from x = 0
+    (gaps of one empty column bridged), so that single grains carried off ahead (in suspension, or bouncing) do not
+    count."""
+    occupied = np.zeros(int(np.floor(x.max() / l0)) + 2, dtype=bool)
+    occupied[np.floor(x / l0).astype(int)] = True
+    c = 0
+    while c + 1 < occupied.size and (occupied[c + 1] or (c + 2 < occupied.size and occupied[c + 2])):
+        c += 1
+    return (c + 1) * l0
+
+
 def max_slope(x: np.ndarray, y: np.ndarray, l0: float, top=None) -> tuple[float, float]:
     """(steepest local slope in degrees, where (m)) of the surface, fitted over SLOPE_WINDOW + 1 occupied columns;
     `top`: a surface profile of the columns from x = 0 to use instead of that of (x, y)."""
@@ -121,7 +133,7 @@ def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[s
 
     Simulation(case, p, on_output=cb).run()
     times = np.array(times)
-    front = np.array([x[:, 0].max() + 0.5 * l0 for x in positions])
+    front = np.array([deposit_front(x[:, 0], l0) for x in positions])
     final = positions[-1]
     h_inf = float(final[final[:, 0] < 2 * l0, 1].max() + 0.5 * l0)
     # the surface profile averaged over the last SLOPE_AVERAGE seconds (the particle jitter averaged out)

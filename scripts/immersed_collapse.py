@@ -34,6 +34,14 @@ COLUMNS = {"loose": {"phi": 0.55, "height": 0.048}, "dense": {"phi": 0.60, "heig
 RHO_P, RHO_F = 2500.0, 1000.0  # kg/m^3, beads and fluid (Rondon et al. 2011)
 
 
+def _deposit_front():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("granular_collapse", ROOT / "scripts" / "granular_collapse.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.deposit_front
+
+
 def make_case(column: str, dilatancy: float | None = None, end_time: float | None = None,
               overrides: list[str] | None = None):
     """The case file with the `column`'s volume fraction, height and mixture density; `dilatancy` K (None: the
@@ -55,19 +63,20 @@ def make_case(column: str, dilatancy: float | None = None, end_time: float | Non
 
 def measure(column: str, dilatancy: float | None = None, end_time: float | None = None,
             overrides: list[str] | None = None) -> dict:
-    """Run one column in memory; front (m) and mean basal u_e (Pa, the bottom row under the initial column) per
-    snapshot, and the measures of the module docstring."""
+    """Run one column in memory; front (m: the deposit's edge, scripts/granular_collapse.deposit_front) and mean basal
+    u_e (Pa, the bottom row under the initial column) per snapshot, and the measures of the module docstring."""
     case = make_case(column, dilatancy, end_time, overrides)
     p = build_particles(case)
     l0 = case.spacing
     length = case.postprocess["boundary_a"]
     grains = np.flatnonzero((p.kind == FLUID) & (p.material == case.material_index("beads")))
     times, front, basal, positions = [], [], [], []
+    edge = _deposit_front()
 
     def cb(parts, t, step):
         x = parts.position[grains]
         times.append(t)
-        front.append(x[:, 0].max() + 0.5 * l0)
+        front.append(edge(x[:, 0], l0))  # the deposit's edge (grains carried off in suspension not counted)
         base = (x[:, 1] < 1.5 * l0) & (x[:, 0] < length)
         basal.append(float(parts.pore_pressure[grains][base].mean()) if base.any() else 0.0)
         positions.append(x.copy())

@@ -264,3 +264,11 @@ def test_the_immersed_columns_hold_the_same_grain_volume():
         assert case.materials[0].density == pytest.approx(r.volume_fraction * 2500 + (1 - r.volume_fraction) * 1000)
     assert vol["dense"] == pytest.approx(vol["loose"], rel=0.05)
     assert mod.make_case("dense", dilatancy=0.0).materials[0].rheology.dilatancy == 0.0
+
+
+def test_the_deposit_front_leaves_out_grains_carried_off_ahead():
+    """scripts/granular_collapse.deposit_front: the end of the unbroken run of occupied columns (one empty column
+    bridged), not the farthest grain."""
+    front = _script().deposit_front
+    assert front(np.array([0.005, 0.015, 0.025, 0.045, 0.055, 0.2]), 0.01) == pytest.approx(0.06)
+    assert front(np.array([0.005, 0.015, 0.045]), 0.01) == pytest.approx(0.02)
