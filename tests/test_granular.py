@@ -272,3 +272,32 @@ def test_the_deposit_front_leaves_out_grains_carried_off_ahead():
     front = _script().deposit_front
     assert front(np.array([0.005, 0.015, 0.025, 0.045, 0.055, 0.2]), 0.01) == pytest.approx(0.06)
     assert front(np.array([0.005, 0.015, 0.045]), 0.01) == pytest.approx(0.02)
+
+
+def test_granular_state_is_written_and_a_resumed_run_is_exact(tmp_path):
+    """volume_fraction (state), effective_pressure and flow_number are in the HDF5 snapshots and the VTU files; a run
+    to T/2 resumed to T equals a run to T bit for bit (the immersed column: dilatancy, pore pressure)."""
+    import h5py
+    import meshio
+
+    from mps_cli.case import load_case
+    from mps_cli.run import resume_run, run_case
+
+    def case(t, vtu):
+        return load_case(ROOT / "cases" / "immersed_collapse.toml",
+                         [f"time.end_time={t}", "time.output_interval=0.01", f"output.vtu={'true' if vtu else 'false'}"])
+
+    run_case(case(0.04, True), tmp_path / "full", quiet=True)
+    run_case(case(0.02, False), tmp_path / "half", quiet=True)
+    assert resume_run(tmp_path / "half", ["time.end_time=0.04"], quiet=True)["completed"]
+    keys = ("position", "velocity", "pore_pressure", "volume_fraction", "effective_pressure", "flow_number")
+    with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
+        for name in a["snapshots"]:
+            for k in keys:
+                assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
+        phi = a["snapshots/000004/volume_fraction"][()]
+        grains = (a["particles/kind"][()] == 0) & (a["particles/material"][()] == 0)
+        assert np.all((phi[grains] > 0.0) & (phi[grains] < 0.74)) and not np.all(phi[grains] == 0.55)  # evolves from phi0
+    mesh = meshio.read(sorted((tmp_path / "full" / "vtu").glob("*.vtu"))[-1])
+    for k in ("volume_fraction", "effective_pressure", "flow_number", "pore_pressure", "effective_viscosity"):
+        assert k in mesh.point_data, k
