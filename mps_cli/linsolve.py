@@ -492,6 +492,9 @@ class AMGCG(LinearSolver):
         self._base_iterations = None
         self._excess_iterations = 0
         self.setups = 0
+        # unknowns interleaved in blocks of this many components (the coupled viscous system of viscous.py): the
+        # near-null space given to pyamg is then one constant per component, not the one constant of a scalar problem
+        self.block = 1
 
     def reset(self):
         self._h = None
@@ -502,7 +505,13 @@ class AMGCG(LinearSolver):
     def _build(self, A):
         import pyamg
 
-        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric")
+        kw = {}
+        if self.block > 1 and A.shape[0] % self.block == 0:
+            B = np.zeros((A.shape[0], self.block))
+            for c in range(self.block):
+                B[c::self.block, c] = 1.0
+            kw["B"] = B
+        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric", **kw)
         mats = [lv.A.tocsr() for lv in ml.levels]
         n = np.array([M.shape[0] for M in mats], dtype=np.int64)
         vo = np.concatenate(([0], np.cumsum(n))).astype(np.int64)

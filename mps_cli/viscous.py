@@ -295,6 +295,8 @@ class ImplicitViscosity:
         self.residual = 0.0  # largest relative residual of the last step
         self.direct_fallbacks = 0
         self.coupled = coupled  # granular materials: the coupled system with central pair blocks (module docstring)
+        if coupled and hasattr(self.solver, "block"):  # AMG: one near-null-space vector per velocity component
+            self.solver.block = dim
 
     def system(self, pos, vel, kind, nu, rho, start, index, gravity, dt, acc=None, stress=None):
         """(A, rhs (m, dim), rows, known): the scaled CSR matrix over the unknown particles `rows`, its right-hand
