@@ -42,7 +42,7 @@ from . import rheology
 from .bodies import ForceLog
 from .probes import ProbeLog
 from .consolidation import pore_pressure_ratio
-from .output.hdf5 import HDF5Writer, last_resumable, read_state, truncate
+from .output.hdf5 import GRANULAR_FIELDS, HDF5Writer, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
 from .particles import Particles, build_particles
 from .simulation import Progress, Simulation, SimulationFailed, SimulationInterrupted
@@ -197,7 +197,7 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
                 fields["effective_viscosity"] = parts.viscosity
             if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
                 fields["shear_strain"] = parts.shear_strain
-            for k in ("volume_fraction", "effective_pressure", "flow_number"):  # granular materials (rheology.py)
+            for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
                 if getattr(parts, k) is not None:
                     fields[k] = getattr(parts, k)
             if bodies is not None:  # rigid bodies: the body index of each particle (-1 off the bodies)
@@ -363,7 +363,7 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no volume_fraction for the granular material(s); "
                                     "cannot resume")
         p.volume_fraction = np.ascontiguousarray(arr["volume_fraction"], dtype=np.float64)
-        for k in ("effective_pressure", "flow_number"):
+        for k in GRANULAR_FIELDS[1:]:  # effective_pressure, flow_number
             if k in arr:
                 setattr(p, k, np.ascontiguousarray(arr[k], dtype=np.float64))
     if p.filtered_velocity is not None:  # solver.shear_rate_filter > 0: the filtered velocity is state

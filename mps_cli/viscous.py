@@ -135,6 +135,21 @@ def _count(pos, rows, row_of, start, index, re, nnz):
         nnz[r + 1] = c
 
 
+@njit(cache=True, inline="always")
+def _pair(i, j, kind, nu, rho, stress, mode):
+    """(nu_ij (m^2/s), central) of the pair (i, j) in the implicit solve: a granular pair (both effective pressures
+    > 0, or a granular particle and a wall; harmonic mode only) takes the pair's mean pressure and a wall the
+    particle's own viscosity (its friction), and is central in the coupled system; a wall with a viscosity of its own
+    (rheology.wall_viscosity) pairs like a fluid partner; any other wall takes nu_i."""
+    if mode == 2 and stress[i] > 0.0 and (stress[j] > 0.0 or kind[j] != FLUID):
+        if kind[j] != FLUID:
+            return nu[i], True
+        return granular_pair_viscosity(nu[i], nu[j], rho[i], rho[j], stress[i], stress[j]), True
+    if kind[j] == FLUID or nu[j] > 0.0:
+        return pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode), False
+    return nu[i], False
+
+
 @njit(cache=True, parallel=PRANGE)
 def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode, indptr, cols, vals, rhs, stress):
     """Row r of the scaled matrix (module docstring) and its right-hand side, (m, dim), from the known
@@ -158,14 +173,7 @@ def _fill(pos, kind, nu, rho, rows, row_of, known, start, index, re, coef, mode,
             if d2 <= 0.0 or d2 >= re * re:
                 continue
             w = weight(math.sqrt(d2), re)
-            if mode == 2 and stress[i] > 0.0 and (stress[j] > 0.0 or kind[j] != FLUID):
-                # granular: the pair's mean pressure; a wall acts with the particle's own viscosity (its friction)
-                nij = nu[i] if kind[j] != FLUID else granular_pair_viscosity(nu[i], nu[j], rho[i], rho[j], stress[i],
-                                                                              stress[j])
-            elif kind[j] == FLUID or nu[j] > 0.0:  # a wall with a viscosity of its own (rheology.wall_viscosity)
-                nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
-            else:
-                nij = nu[i]
+            nij, _ = _pair(i, j, kind, nu, rho, stress, mode)
             a = s * coef * nij * w
             diag += a
             if row_of[j] >= 0:
@@ -206,14 +214,7 @@ def _fill_coupled(pos, kind, nu, rho, rows, row_of, known, start, index, re, coe
                 continue
             rr = math.sqrt(d2)
             w = weight(rr, re)
-            central = mode == 2 and stress[i] > 0.0 and (stress[j] > 0.0 or kind[j] != FLUID)
-            if central:
-                nij = nu[i] if kind[j] != FLUID else granular_pair_viscosity(nu[i], nu[j], rho[i], rho[j], stress[i],
-                                                                              stress[j])
-            elif kind[j] == FLUID or nu[j] > 0.0:
-                nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
-            else:
-                nij = nu[i]
+            nij, central = _pair(i, j, kind, nu, rho, stress, mode)
             c = s * coef * nij * w
             for a in range(dim):
                 e[a] = (pos[j, a] - pos[i, a]) / rr
