@@ -33,14 +33,12 @@ sys.path.insert(0, str(ROOT))
 from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.operators import FLUID  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
+from mps_cli.postprocess.deposit import (STOP_WINDOW, deposit_front, max_slope, stop_time,  # noqa: E402
+                                         surface_profile)
 from mps_cli.simulation import Simulation  # noqa: E402
 
 CASE = ROOT / "cases" / "granular_collapse.toml"
 ENVELOPE = (1.2, 2.3)  # r / a, the published band for a <= ~2 (tests/data/granular_collapse.md)
-STOP_SPEED = 1e-3  # m/s, 99th percentile of the mean speed over the window
-STOP_WINDOW = 1.0  # s
-STOP_FRONT = 2e-3  # m, front motion over the window
-SLOPE_WINDOW = 10  # spacings of the local-slope fit (over 5 l0 one particle l0/2 out of place moves it by 6 deg)
 SLOPE_AVERAGE = 0.5  # s: the surface profile averaged over the snapshots of the run's last SLOPE_AVERAGE seconds
 
 
@@ -59,62 +57,6 @@ def make_case(aspect: float, cells: int = 40, l0: float = 0.005, end_time: float
     raw["case"]["description"] = f"dry glass-bead column collapse, a = {aspect:g}"
     raw = apply_overrides(raw, overrides or [])
     return parse_case(raw, str(CASE))
-
-
-def surface_profile(x: np.ndarray, y: np.ndarray, l0: float) -> tuple[np.ndarray, np.ndarray]:
-    """(column centres, top heights) in l0-wide columns from x = 0: the top grain's centre + l0/2 (NaN: empty)."""
-    cols = np.floor(x / l0).astype(int)
-    top = np.full(cols.max() + 1, np.nan)
-    for c in np.unique(cols):
-        top[c] = y[cols == c].max() + 0.5 * l0
-    return (np.arange(top.size) + 0.5) * l0, top
-
-
-def deposit_front(x: np.ndarray, l0: float) -> float:
-    """x (m) of the outer edge of the deposit: the end of the unbroken run of occupied l0-wide columns from x = 0
-    (gaps of one empty column bridged), so that single grains carried off ahead (in suspension, or bouncing) do not
-    count."""
-    occupied = np.zeros(int(np.floor(x.max() / l0)) + 2, dtype=bool)
-    occupied[np.floor(x / l0).astype(int)] = True
-    c = 0
-    while c + 1 < occupied.size and (occupied[c + 1] or (c + 2 < occupied.size and occupied[c + 2])):
-        c += 1
-    return (c + 1) * l0
-
-
-def max_slope(x: np.ndarray, y: np.ndarray, l0: float, top=None) -> tuple[float, float]:
-    """(steepest local slope in degrees, where (m)) of the surface, fitted over SLOPE_WINDOW + 1 occupied columns;
-    `top`: a surface profile of the columns from x = 0 to use instead of that of (x, y)."""
-    xc, top_xy = surface_profile(x, y, l0)
-    if top is None:
-        top = top_xy
-    xc = (np.arange(len(top)) + 0.5) * l0
-    best, at = 0.0, float("nan")
-    for i in range(top.size - SLOPE_WINDOW):
-        seg = slice(i, i + SLOPE_WINDOW + 1)
-        if np.isnan(top[seg]).any():
-            continue
-        ang = math.degrees(math.atan(-np.polyfit(xc[seg], top[seg], 1)[0]))
-        if ang > best:
-            best, at = ang, float(xc[i + SLOPE_WINDOW // 2])
-    return best, at
-
-
-def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray):
-    """(t_stop or None, p99 mean speed (m/s) of the last full window): the earliest snapshot time t such that over
-    [t, t + STOP_WINDOW] the 99th percentile of the grains' mean speed is below STOP_SPEED and the front moves less
-    than STOP_FRONT."""
-    last = None
-    for i, t in enumerate(times):
-        j = np.flatnonzero(np.isclose(times, t + STOP_WINDOW, atol=1e-6))
-        if j.size == 0:
-            continue
-        j = int(j[0])
-        speed = np.linalg.norm(positions[j] - positions[i], axis=1) / STOP_WINDOW
-        last = float(np.percentile(speed, 99))
-        if last < STOP_SPEED and abs(front[j] - front[i]) < STOP_FRONT:
-            return float(t), last
-    return None, last
 
 
 def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[str] | None = None,

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """The slope a granular deposit stands at, from a run directory: per snapshot, the mean slope of the material's
 surface where it lies between 10% and 90% of its initial height (a least-squares line through the tops of the
-l0-wide columns there), the steepest local slope (over 10 l0 of the surface at the instant, scripts/granular_collapse.py) and the 99th
+l0-wide columns there), the steepest local slope (over 10 l0 of the surface at the instant, mps_cli/postprocess/deposit.py) and the 99th
 percentile of the grains' mean speed over the last 1 s.
 
     mps run cases/granular_drained_slope.toml --out runs/slope
@@ -11,7 +11,6 @@ percentile of the grains' mean speed over the last 1 s.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -20,18 +19,14 @@ import h5py
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 
-
-def _collapse():
-    spec = importlib.util.spec_from_file_location("granular_collapse", ROOT / "scripts" / "granular_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from mps_cli.postprocess.deposit import max_slope, p99_mean_speed, surface_profile  # noqa: E402
 
 
 def face_slope(x: np.ndarray, y: np.ndarray, l0: float, h0: float) -> float:
     """Mean slope (deg, positive falling with x) of the surface tops between 0.1 h0 and 0.9 h0 (NaN: too few)."""
-    xc, top = _collapse().surface_profile(x, y, l0)
+    xc, top = surface_profile(x, y, l0)
     sel = ~np.isnan(top) & (top > 0.1 * h0) & (top < 0.9 * h0)
     if sel.sum() < 3:
         return float("nan")
@@ -63,7 +58,7 @@ def main(argv=None) -> int:
         material = load_case(a.run_dir / "case.toml").postprocess.get("material")
     l0, times, pos = read(a.run_dir, material)
     h0 = float(pos[0][:, 1].max() + 0.5 * l0)
-    gc = _collapse()
+    v99 = p99_mean_speed(times, pos)
     print(f"material {material!r}, l0 = {l0:g} m, initial height {h0:.3f} m")
     print("| t (s) | face slope (deg) | steepest local (deg) | p99 mean speed over the last 1 s (mm/s) |")
     print("|---|---|---|---|")
@@ -73,9 +68,8 @@ def main(argv=None) -> int:
             continue
         last = t
         x, y = pos[i][:, 0], pos[i][:, 1]
-        j = np.flatnonzero(np.isclose(times, t - 1.0, atol=1e-6))
-        speed = "" if j.size == 0 else f"{1e3 * np.percentile(np.linalg.norm(pos[i] - pos[j[0]], axis=1), 99):.2f}"
-        print(f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {gc.max_slope(x, y, l0)[0]:.1f} | {speed} |")
+        speed = "" if np.isnan(v99[i]) else f"{1e3 * v99[i]:.2f}"
+        print(f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |")
     return 0
 
 

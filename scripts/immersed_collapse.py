@@ -27,19 +27,12 @@ sys.path.insert(0, str(ROOT))
 from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.operators import FLUID  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
+from mps_cli.postprocess.deposit import deposit_front, p99_mean_speed  # noqa: E402
 from mps_cli.simulation import Simulation  # noqa: E402
 
 CASE = ROOT / "cases" / "immersed_collapse.toml"
 COLUMNS = {"loose": {"phi": 0.55, "height": 0.048}, "dense": {"phi": 0.60, "height": 0.042}}
 RHO_P, RHO_F = 2500.0, 1000.0  # kg/m^3, beads and fluid (Rondon et al. 2011)
-
-
-def _deposit_front():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("granular_collapse", ROOT / "scripts" / "granular_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.deposit_front
 
 
 def make_case(column: str, dilatancy: float | None = None, end_time: float | None = None,
@@ -63,7 +56,7 @@ def make_case(column: str, dilatancy: float | None = None, end_time: float | Non
 
 def measure(column: str, dilatancy: float | None = None, end_time: float | None = None,
             overrides: list[str] | None = None) -> dict:
-    """Run one column in memory; front (m: the deposit's edge, scripts/granular_collapse.deposit_front) and mean basal
+    """Run one column in memory; front (m: the deposit's edge, mps_cli.postprocess.deposit) and mean basal
     u_e (Pa, the bottom row under the initial column) per snapshot, and the measures of the module docstring."""
     case = make_case(column, dilatancy, end_time, overrides)
     p = build_particles(case)
@@ -71,12 +64,11 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
     length = case.postprocess["boundary_a"]
     grains = np.flatnonzero((p.kind == FLUID) & (p.material == case.material_index("beads")))
     times, front, basal, positions = [], [], [], []
-    edge = _deposit_front()
 
     def cb(parts, t, step):
         x = parts.position[grains]
         times.append(t)
-        front.append(edge(x[:, 0], l0))  # the deposit's edge (grains carried off in suspension not counted)
+        front.append(deposit_front(x[:, 0], l0))  # the deposit's edge (grains carried off in suspension not counted)
         base = (x[:, 1] < 1.5 * l0) & (x[:, 0] < length)
         basal.append(float(parts.pore_pressure[grains][base].mean()) if base.any() else 0.0)
         positions.append(x.copy())
@@ -84,12 +76,11 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
     Simulation(case, p, on_output=cb).run()
     times, front, basal = np.array(times), np.array(front), np.array(basal)
 
-    def p99_mean_speed(t):  # 99th percentile of the mean speed over [t - 1, t], m/s
+    v99 = p99_mean_speed(times, positions)  # 99th percentile of the mean speed over the last 1 s, m/s
+
+    def p99_at(t):
         i = int(np.argmin(abs(times - t)))
-        j = int(np.argmin(abs(times - (t - 1.0))))
-        if abs(times[i] - t) > 1e-6 or abs(times[j] - (t - 1.0)) > 1e-6:
-            return None
-        return float(np.percentile(np.linalg.norm(positions[i] - positions[j], axis=1), 99) / (times[i] - times[j]))
+        return None if abs(times[i] - t) > 1e-6 or np.isnan(v99[i]) else float(v99[i])
 
     moving = np.flatnonzero(front[1:] - front[:-1] > 1e-4)
     flowing = times <= (times[moving[-1] + 1] if moving.size else times[-1])
@@ -102,7 +93,7 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
     return {"column": column, "K": case.materials[0].rheology.dilatancy, "runout": float(front[-1] - length),
             "runout_rel": float((front[-1] - length) / length), "times": times, "front": front, "basal": basal,
             "basal_max": float(basal[flowing].max()), "basal_min": float(basal[flowing].min()),
-            "front_stop": stop, "p99_at_5": p99_mean_speed(5.0), "p99_end": p99_mean_speed(float(times[-1])),
+            "front_stop": stop, "p99_at_5": p99_at(5.0), "p99_end": p99_at(float(times[-1])),
             "end_time": float(times[-1])}
 
 

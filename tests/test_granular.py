@@ -267,9 +267,9 @@ def test_the_immersed_columns_hold_the_same_grain_volume():
 
 
 def test_the_deposit_front_leaves_out_grains_carried_off_ahead():
-    """scripts/granular_collapse.deposit_front: the end of the unbroken run of occupied columns (one empty column
+    """mps_cli.postprocess.deposit.deposit_front: the end of the unbroken run of occupied columns (one empty column
     bridged), not the farthest grain."""
-    front = _script().deposit_front
+    from mps_cli.postprocess.deposit import deposit_front as front
     assert front(np.array([0.005, 0.015, 0.025, 0.045, 0.055, 0.2]), 0.01) == pytest.approx(0.06)
     assert front(np.array([0.005, 0.015, 0.045]), 0.01) == pytest.approx(0.02)
 
@@ -301,3 +301,25 @@ def test_granular_state_is_written_and_a_resumed_run_is_exact(tmp_path):
     mesh = meshio.read(sorted((tmp_path / "full" / "vtu").glob("*.vtu"))[-1])
     for k in ("volume_fraction", "effective_pressure", "flow_number", "pore_pressure", "effective_viscosity"):
         assert k in mesh.point_data, k
+
+
+def test_the_stop_measure_takes_the_99th_percentile_of_the_mean_speed_over_one_second():
+    """mps_cli.postprocess.deposit.stop_time: the project's "stopped" (issue 19): the 99th percentile of the grains'
+    mean speed over 1 s below 1 mm/s and the edge moving less than 2 mm. 100 grains, two of them jiggling by 5 mm
+    (fast at an instant, no mean motion) and one creeping: the creep sets the measure, not the jiggle."""
+    from mps_cli.postprocess.deposit import p99_mean_speed, stop_time
+    times = np.round(np.arange(0.0, 4.01, 0.1), 10)
+    creep = np.where(times < 2.0, 5e-3 * times, 1e-2 + 5e-4 * (times - 2.0))  # 5 mm/s until 2 s, then 0.5 mm/s
+    positions = []
+    for k, t in enumerate(times):
+        x = np.zeros((100, 2))
+        x[:2, 0] = 5e-3 * (-1) ** k  # jiggle
+        x[2:, 0] = creep[k]
+        positions.append(x)
+    v99 = p99_mean_speed(times, positions)
+    assert np.isnan(v99[:10]).all() and v99[10] == pytest.approx(5e-3)
+    assert v99[-1] == pytest.approx(5e-4)
+    t_stop, last = stop_time(times, positions, np.zeros_like(times))
+    # over [t, t + 1] the creep's mean speed is 5 (2 - t) + 0.5 (t - 1) mm/s for t < 2: below 1 mm/s from t = 1.889
+    assert t_stop == pytest.approx(1.9) and last == pytest.approx(5e-4)
+    assert stop_time(times, positions, np.linspace(0.0, 0.04, times.size))[0] is None  # the edge moves 10 mm/s
