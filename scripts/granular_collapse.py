@@ -33,8 +33,8 @@ sys.path.insert(0, str(ROOT))
 from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.operators import FLUID  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
-from mps_cli.postprocess.deposit import (STOP_WINDOW, deposit_front, max_slope, stop_time,  # noqa: E402
-                                         surface_profile)
+from mps_cli.postprocess.deposit import (STOP_WINDOW, deposit_front, max_slope, p99_mean_speed,  # noqa: E402
+                                         stop_time, surface_profile)
 from mps_cli.simulation import Simulation  # noqa: E402
 
 CASE = ROOT / "cases" / "granular_collapse.toml"
@@ -89,13 +89,15 @@ def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[s
     slope, slope_at = max_slope(final[:, 0], final[:, 1], l0, mean_top)
     slope_now = max_slope(final[:, 0], final[:, 1], l0)[0]
     t_stop, p99 = stop_time(times, positions, front)
+    v99 = p99_mean_speed(times, positions)
     t_ref = math.sqrt(height / 9.81)
     mu_s = math.tan(math.radians(case.materials[0].rheology.friction_angle))
     return {"aspect": aspect, "l0": l0, "L0": length, "H0": height, "runout": (front[-1] - length) / length,
             "runout_over_a": (front[-1] - length) / length / aspect, "H_inf": h_inf, "max_slope_deg": slope,
             "max_slope_at": slope_at, "max_slope_last_snapshot_deg": slope_now, "repose_deg": math.degrees(math.atan(mu_s)), "t_stop": t_stop,
             "t_stop_over_t_ref": None if t_stop is None else t_stop / t_ref, "t_ref": t_ref,
-            "p99_mean_speed_last": p99, "end_time": float(times[-1]), "times": times, "front": front}
+            "p99_mean_speed_last": p99, "end_time": float(times[-1]), "times": times, "front": front,
+            "p99_mean_speed": v99}
 
 
 def main(argv=None) -> int:
@@ -105,6 +107,8 @@ def main(argv=None) -> int:
     ap.add_argument("--spacing", type=float, default=0.005, help="l0 (m, default 0.005)")
     ap.add_argument("--end-time", type=float, default=None, help="s (default 5 sqrt(H0/g) + 1.1 s)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
+    ap.add_argument("--save", type=Path, default=None, help="write each run's front and p99 mean speed over the last "
+                    "1 s against time (CSV, a<A>.csv) into this folder")
     a = ap.parse_args(argv)
     aspects = a.aspect or [0.5, 2.0]
     try:
@@ -118,6 +122,10 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     for asp in aspects:
         m = measure(asp, a.cells, a.spacing, a.sets, a.end_time)
+        if a.save is not None:
+            a.save.mkdir(parents=True, exist_ok=True)
+            np.savetxt(a.save / f"a{asp:g}.csv", np.column_stack([m["times"], m["front"], m["p99_mean_speed"]]),
+                       delimiter=",", header="time_s,front_m,p99_mean_speed_last_1s_m_per_s", comments="")
         ts = "not stopped" if m["t_stop"] is None else f"{m['t_stop_over_t_ref']:.2f}"
         print(f"| {asp:g} | {m['L0']:.3f} | {m['runout']:.3f} | {m['runout_over_a']:.2f} | {m['H_inf'] / m['H0']:.3f} "
               f"| {m['max_slope_deg']:.1f} at x = {m['max_slope_at']:.3f} m ({m['repose_deg'] + 2:.1f}) | {ts} "

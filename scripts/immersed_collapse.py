@@ -82,8 +82,6 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
         i = int(np.argmin(abs(times - t)))
         return None if abs(times[i] - t) > 1e-6 or np.isnan(v99[i]) else float(v99[i])
 
-    moving = np.flatnonzero(front[1:] - front[:-1] > 1e-4)
-    flowing = times <= (times[moving[-1] + 1] if moving.size else times[-1])
     stop = None  # the first time after which the front moves less than 1 mm in 1 s
     for i, t in enumerate(times):
         later = (times >= t) & (times <= t + 1.0 + 1e-9)
@@ -92,9 +90,21 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
             break
     return {"column": column, "K": case.materials[0].rheology.dilatancy, "runout": float(front[-1] - length),
             "runout_rel": float((front[-1] - length) / length), "times": times, "front": front, "basal": basal,
-            "basal_max": float(basal[flowing].max()), "basal_min": float(basal[flowing].min()),
+            "basal_mean": basal_mean(times, basal),
             "front_stop": stop, "p99_at_5": p99_at(5.0), "p99_end": p99_at(float(times[-1])),
             "end_time": float(times[-1])}
+
+
+FLOW_WINDOW = (0.1, 1.0)  # s: the first second of the collapse, while both columns flow
+
+
+def basal_mean(times: np.ndarray, basal: np.ndarray, window=FLOW_WINDOW) -> tuple[float, float]:
+    """(mean, two standard errors) of the basal u_e (Pa) over the snapshots in `window` (s). The snapshot values
+    scatter by about +-100 Pa (the particles' pressure noise), so the sign is read from the mean and its error, not
+    from one snapshot."""
+    sel = (times >= window[0] - 1e-9) & (times <= window[1] + 1e-9)
+    v = basal[sel]
+    return float(v.mean()), float(2.0 * v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
 
 
 def main(argv=None) -> int:
@@ -114,7 +124,7 @@ def main(argv=None) -> int:
     except CaseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print("| column | K | run-out (L_inf - L0) / L0 | basal u_e while flowing, min / max (Pa) | front stopped at (s) "
+    print("| column | K | run-out (L_inf - L0) / L0 | basal u_e over 0.1-1 s, mean +- 2 s.e. (Pa) | front stopped at (s) "
           "| p99 mean speed over 1 s at 5 s / at the end (mm/s) |")
     print("|---|---|---|---|---|---|")
     res = {}
@@ -127,7 +137,7 @@ def main(argv=None) -> int:
                        delimiter=",", header="time_s,front_m,basal_excess_pore_pressure_Pa", comments="")
         fmt = (lambda v: "-" if v is None else f"{1e3 * v:.2f}")
         stop = "moving" if m["front_stop"] is None else f"{m['front_stop']:.1f}"
-        print(f"| {c} | {m['K']:g} | {m['runout_rel']:.3f} | {m['basal_min']:.1f} / {m['basal_max']:.1f} | "
+        print(f"| {c} | {m['K']:g} | {m['runout_rel']:.3f} | {m['basal_mean'][0]:.0f} +- {m['basal_mean'][1]:.0f} | "
               f"{stop} | {fmt(m['p99_at_5'])} / {fmt(m['p99_end'])} at {m['end_time']:g} s |", flush=True)
     ks = sorted({k for (_, k) in res})
     for k in ks:

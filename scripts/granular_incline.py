@@ -1,0 +1,107 @@
+#!/usr/bin/env python
+"""A layer of dry beads on a bed tilted by theta, with a free toe: does the layer stand below its repose angle?
+
+The layer (cases/granular_collapse.toml's glass beads: mu_s = tan 20.9 deg) lies on the floor of a tank tilted by
+theta (gravity rotated: g = 9.81 (sin theta, -cos theta)), from the up-slope wall at x = 0 to x = L; beyond it
+the floor is bare, so the toe is a free vertical face. A Coulomb layer collapses at its toe and, below the repose
+angle, nowhere else: the mid part (x in L/4 .. 3L/4) is an infinite slope whose stress ratio tan theta is below
+mu_s, so it stays at rest; above the repose angle the whole layer flows. Reported per snapshot: the 99th
+percentile of the mean speed over the last 1 s of the mid part's grains (mps_cli.postprocess.deposit, the
+project's "stopped" measure), and at the end the mid part's mean down-slope speed by row.
+
+    python scripts/granular_incline.py --angle 15 --angle 19 --angle 25
+    python scripts/granular_incline.py --angle 15 --set solver.shear_rate_filter=0.05
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
+from mps_cli.operators import FLUID  # noqa: E402
+from mps_cli.particles import build_particles  # noqa: E402
+from mps_cli.postprocess.deposit import p99_mean_speed  # noqa: E402
+from mps_cli.simulation import Simulation  # noqa: E402
+
+CASE = ROOT / "cases" / "granular_collapse.toml"
+
+
+def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 0.4, end_time: float = 2.5,
+              overrides: list[str] | None = None):
+    """The bead layer `rows` spacings deep and `length` m long on a floor tilted by `angle` (deg), in a tank 1.75
+    `length` long (the toe free), to `end_time` s."""
+    raw = load_raw(CASE)
+    th = math.radians(angle)
+    raw["physics"]["gravity"] = [9.81 * math.sin(th), -9.81 * math.cos(th)]
+    raw["particles"]["spacing"] = l0
+    raw["fluid"][0]["max"] = [length, rows * l0]
+    raw["tank"]["max"] = [1.75 * length, 2 * rows * l0]
+    raw["time"]["end_time"] = end_time
+    raw["time"]["output_interval"] = 0.1
+    raw["postprocess"]["boundary_a"] = length
+    raw["case"]["name"] = "granular_incline"
+    raw["case"]["description"] = f"dry glass-bead layer on a {angle:g} deg incline, free toe"
+    return parse_case(apply_overrides(raw, overrides or []), str(CASE))
+
+
+def measure(angle: float, overrides: list[str] | None = None, end_time: float = 2.5, l0: float = 0.0025,
+            rows: int = 12, length: float = 0.4) -> dict:
+    """Run one layer in memory: times, the mid part's p99 mean speed over 1 s (m/s) per snapshot, and its mean
+    down-slope speed over the last 1 s by row (m/s, bottom row first)."""
+    case = make_case(angle, l0, rows, length, end_time, overrides)
+    p = build_particles(case)
+    grains = np.flatnonzero(p.kind == FLUID)
+    x0 = p.position[grains].copy()
+    mid = (x0[:, 0] > 0.25 * length) & (x0[:, 0] < 0.75 * length)
+    times, positions = [], []
+
+    def cb(parts, t, step):
+        times.append(t)
+        positions.append(parts.position[grains[mid]].copy())
+
+    Simulation(case, p, on_output=cb).run()
+    times = np.array(times)
+    v99 = p99_mean_speed(times, positions)
+    j = int(np.searchsorted(times, times[-1] - 1.0 * (1.0 - 1e-9), side="right")) - 1
+    ux = (positions[-1][:, 0] - positions[j][:, 0]) / (times[-1] - times[j])
+    row = np.floor(x0[mid, 1] / l0).astype(int)
+    by_row = np.array([ux[row == r].mean() for r in range(rows)])
+    return {"angle": angle, "times": times, "p99": v99, "by_row": by_row, "repose": case.materials[0].rheology.friction_angle}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--angle", type=float, action="append", default=None, help="deg, repeatable (default 15 19 25)")
+    ap.add_argument("--end-time", type=float, default=2.5, help="s (default 2.5)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
+    a = ap.parse_args(argv)
+    angles = a.angle or [15.0, 19.0, 25.0]
+    try:
+        for ang in angles:
+            make_case(ang, end_time=a.end_time, overrides=a.sets)
+    except CaseError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print("| theta (deg) | mid part: p99 mean speed over 1 s at 1 / 1.5 / 2 / 2.5 s (mm/s) | mean down-slope speed by row, "
+          "bottom to top, last 1 s (mm/s) |")
+    print("|---|---|---|")
+    for ang in angles:
+        m = measure(ang, a.sets, a.end_time)
+        at = []
+        for t in (1.0, 1.5, 2.0, 2.5):
+            i = int(np.argmin(abs(m["times"] - t)))
+            at.append("-" if abs(m["times"][i] - t) > 1e-6 or np.isnan(m["p99"][i]) else f"{1e3 * m['p99'][i]:.2f}")
+        print(f"| {ang:g} | {' / '.join(at)} | {' '.join(f'{1e3 * v:.2f}' for v in m['by_row'])} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
