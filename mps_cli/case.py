@@ -426,8 +426,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1),
                                  doc="implicit: relative residual of each velocity component's solve"),
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
-                                 doc="yield-stress materials: time constant of the low-pass filter of the velocity "
-                                     "whose shear rate the yield law uses (0: off)"),
+                                 doc="yield-stress and granular materials: time constant of the low-pass filter of the "
+                                     "velocity whose shear rate the yield or friction law uses (0: off)"),
     },
     "output": {
         "vtu": Key("bool", True, doc="write a VTU file per snapshot and a PVD series (ParaView); false: HDF5 only "
