@@ -182,8 +182,8 @@ def test_dry_collapse_runs_out_within_the_published_envelope(collapse_a05):
     assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="the deposit creeps at about 6-9 mm/s (99th percentile) after the "
-                   "collapse: docs/limitations.md, 'Granular deposits creep'")
+@pytest.mark.xfail(strict=True, reason="the deposit creeps after the collapse (99th percentile of the mean speed "
+                   "over 1 s 1.8 mm/s at 4 s): docs/limitations.md, 'Granular deposits creep'")
 def test_dry_collapse_stops_within_five_gravity_times(collapse_a05):
     """Stopped (99th percentile of the mean speed over 1 s below 1 mm/s, the front within 2 mm) within 2.5-5
     sqrt(H0/g) (Lajeunesse et al. 2005: about 3 sqrt(H0/g))."""
