@@ -31,7 +31,8 @@ sys.path.insert(0, str(ROOT))
 from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.operators import FLUID  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
-from mps_cli.postprocess.deposit import p99_mean_speed  # noqa: E402
+from mps_cli.postprocess.deposit import p99_mean_speed, value_at  # noqa: E402
+from mps_cli.postprocess.front import window_back  # noqa: E402
 from mps_cli.simulation import Simulation  # noqa: E402
 
 CASE = ROOT / "cases" / "granular_collapse.toml"
@@ -83,7 +84,7 @@ def measure(angle: float, overrides: list[str] | None = None, end_time: float = 
     Simulation(case, p, on_output=cb).run()
     times = np.array(times)
     v99 = p99_mean_speed(times, positions)
-    j = int(np.searchsorted(times, times[-1] - 1.0 * (1.0 - 1e-9), side="right")) - 1
+    j = int(window_back(times, 1.0)[-1])  # the snapshot 1 s before the last
     ux = (positions[-1][:, 0] - positions[j][:, 0]) / (times[-1] - times[j])
     row = np.floor(x0[mid, 1] / l0).astype(int)
     by_row = np.array([ux[row == r].mean() for r in range(rows)])
@@ -112,10 +113,8 @@ def main(argv=None) -> int:
     print("|---|---|---|---|")
     for ang in angles:
         m = measure(ang, a.sets, a.end_time, newtonian=a.newtonian)
-        at = []
-        for t in (1.0, 1.5, 2.0, 2.5):
-            i = int(np.argmin(abs(m["times"] - t)))
-            at.append("-" if abs(m["times"][i] - t) > 1e-6 or np.isnan(m["p99"][i]) else f"{1e3 * m['p99'][i]:.2f}")
+        at = [value_at(m["times"], m["p99"], t) for t in (1.0, 1.5, 2.0, 2.5)]
+        at = ["-" if v is None else f"{1e3 * v:.2f}" for v in at]
         r = m["pressure_ratio"][m["times"] > 0.1 - 1e-9]
         print(f"| {ang:g} | {' / '.join(at)} | {' '.join(f'{1e3 * v:.2f}' for v in m['by_row'])} "
               f"| {r.min():.2f} / {r.mean():.2f} / {r.max():.2f} |", flush=True)

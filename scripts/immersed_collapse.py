@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 from mps_cli.case import CaseError, apply_overrides, load_raw, parse_case  # noqa: E402
 from mps_cli.operators import FLUID  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
-from mps_cli.postprocess.deposit import deposit_front, p99_mean_speed  # noqa: E402
+from mps_cli.postprocess.deposit import deposit_front, p99_mean_speed, value_at  # noqa: E402
 from mps_cli.simulation import Simulation  # noqa: E402
 
 CASE = ROOT / "cases" / "immersed_collapse.toml"
@@ -54,6 +54,18 @@ def make_case(column: str, dilatancy: float | None = None, end_time: float | Non
     return parse_case(apply_overrides(raw, overrides or []), str(CASE))
 
 
+FLOW_WINDOW = (0.1, 1.0)  # s: the first second of the collapse, while both columns flow
+
+
+def basal_mean(times: np.ndarray, basal: np.ndarray, window=FLOW_WINDOW) -> tuple[float, float]:
+    """(mean, two standard errors) of the basal u_e (Pa) over the snapshots in `window` (s). The snapshot values
+    scatter by about +-100 Pa (the particles' pressure noise), so the sign is read from the mean and its error, not
+    from one snapshot."""
+    sel = (times >= window[0] - 1e-9) & (times <= window[1] + 1e-9)
+    v = basal[sel]
+    return float(v.mean()), float(2.0 * v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
+
+
 def measure(column: str, dilatancy: float | None = None, end_time: float | None = None,
             overrides: list[str] | None = None) -> dict:
     """Run one column in memory; front (m: the deposit's edge, mps_cli.postprocess.deposit) and mean basal
@@ -77,11 +89,6 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
     times, front, basal = np.array(times), np.array(front), np.array(basal)
 
     v99 = p99_mean_speed(times, positions)  # 99th percentile of the mean speed over the last 1 s, m/s
-
-    def p99_at(t):
-        i = int(np.argmin(abs(times - t)))
-        return None if abs(times[i] - t) > 1e-6 or np.isnan(v99[i]) else float(v99[i])
-
     stop = None  # the first time after which the front moves less than 1 mm in 1 s
     for i, t in enumerate(times):
         later = (times >= t) & (times <= t + 1.0 + 1e-9)
@@ -91,20 +98,9 @@ def measure(column: str, dilatancy: float | None = None, end_time: float | None 
     return {"column": column, "K": case.materials[0].rheology.dilatancy, "runout": float(front[-1] - length),
             "runout_rel": float((front[-1] - length) / length), "times": times, "front": front, "basal": basal,
             "basal_mean": basal_mean(times, basal),
-            "front_stop": stop, "p99_at_5": p99_at(5.0), "p99_end": p99_at(float(times[-1])),
+            "front_stop": stop, "p99_at_5": value_at(times, v99, 5.0),
+            "p99_end": value_at(times, v99, float(times[-1])),
             "end_time": float(times[-1])}
-
-
-FLOW_WINDOW = (0.1, 1.0)  # s: the first second of the collapse, while both columns flow
-
-
-def basal_mean(times: np.ndarray, basal: np.ndarray, window=FLOW_WINDOW) -> tuple[float, float]:
-    """(mean, two standard errors) of the basal u_e (Pa) over the snapshots in `window` (s). The snapshot values
-    scatter by about +-100 Pa (the particles' pressure noise), so the sign is read from the mean and its error, not
-    from one snapshot."""
-    sel = (times >= window[0] - 1e-9) & (times <= window[1] + 1e-9)
-    v = basal[sel]
-    return float(v.mean()), float(2.0 * v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
 
 
 def main(argv=None) -> int:

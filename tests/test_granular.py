@@ -307,7 +307,7 @@ def test_the_stop_measure_takes_the_99th_percentile_of_the_mean_speed_over_one_s
     """mps_cli.postprocess.deposit.stop_time: the project's "stopped" (issue 19): the 99th percentile of the grains'
     mean speed over 1 s below 1 mm/s and the edge moving less than 2 mm. 100 grains, two of them jiggling by 5 mm
     (fast at an instant, no mean motion) and one creeping: the creep sets the measure, not the jiggle."""
-    from mps_cli.postprocess.deposit import p99_mean_speed, stop_time
+    from mps_cli.postprocess.deposit import p99_mean_speed, stop_time, value_at
     times = np.round(np.arange(0.0, 4.01, 0.1), 10)
     creep = np.where(times < 2.0, 5e-3 * times, 1e-2 + 5e-4 * (times - 2.0))  # 5 mm/s until 2 s, then 0.5 mm/s
     positions = []
@@ -319,6 +319,7 @@ def test_the_stop_measure_takes_the_99th_percentile_of_the_mean_speed_over_one_s
     v99 = p99_mean_speed(times, positions)
     assert np.isnan(v99[:10]).all() and v99[10] == pytest.approx(5e-3)
     assert v99[-1] == pytest.approx(5e-4)
+    assert value_at(times, v99, 1.0) == pytest.approx(5e-3) and value_at(times, v99, 0.5) is None  # no window yet
     t_stop, last = stop_time(times, positions, np.zeros_like(times))
     # over [t, t + 1] the creep's mean speed is 5 (2 - t) + 0.5 (t - 1) mm/s for t < 2: below 1 mm/s from t = 1.889
     assert t_stop == pytest.approx(1.9) and last == pytest.approx(5e-4)

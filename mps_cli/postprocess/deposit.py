@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .front import window_rates
+from .front import window_back, window_rates
 
 STOP_SPEED = 1e-3  # m/s, 99th percentile of the mean speed over the window
 STOP_WINDOW = 1.0  # s
@@ -69,6 +69,12 @@ def p99_mean_speed(times: np.ndarray, positions: list[np.ndarray], window: float
     return window_rates(np.asarray(times), pos, np.ones(pos.shape[1], dtype=bool), frozen, window)[1]
 
 
+def value_at(times: np.ndarray, values: np.ndarray, t: float):
+    """values[i] (a float) at the snapshot of time t, or None where no snapshot lies at t or the value is NaN."""
+    i = int(np.argmin(abs(np.asarray(times) - t)))
+    return None if abs(times[i] - t) > 1e-6 or np.isnan(values[i]) else float(values[i])
+
+
 def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray):
     """(t_stop or None, p99 mean speed (m/s) over the last full window): the earliest snapshot time t such that over
     [t, t + STOP_WINDOW] the 99th percentile of the grains' mean speed is below STOP_SPEED and the deposit's edge
@@ -78,8 +84,9 @@ def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray)
     full = np.flatnonzero(~np.isnan(v99))
     if full.size == 0:
         return None, None
-    for j in full:  # j: the window's end, t = times[j] - STOP_WINDOW its start
-        i = int(np.searchsorted(times, times[j] - STOP_WINDOW * (1.0 - 1e-9), side="right")) - 1  # as window_rates
+    back = window_back(times, STOP_WINDOW)
+    for j in full:  # j: the window's end, i = back[j] its start
+        i = int(back[j])
         if v99[j] < STOP_SPEED and abs(front[j] - front[i]) < STOP_FRONT:
             return float(times[i]), float(v99[full[-1]])
     return None, float(v99[full[-1]])

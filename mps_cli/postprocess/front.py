@@ -62,6 +62,11 @@ def column_height(x: np.ndarray, y: np.ndarray, l0: float, wall: float, floor: f
     return float(y[near].max() + 0.5 * l0 - floor) if near.any() else 0.0
 
 
+def window_back(times: np.ndarray, window: float) -> np.ndarray:
+    """(n,) int: for each snapshot, the latest snapshot at least `window` seconds before it (-1: none)."""
+    return np.searchsorted(times, times - window * (1.0 - 1e-9), side="right") - 1
+
+
 def window_rates(times: np.ndarray, position: np.ndarray, mask: np.ndarray, frozen: np.ndarray,
                  window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean velocity of each particle over the last `window` seconds, |x(t) - x(t - W')| / W' (m/s), with W' the
@@ -73,7 +78,7 @@ def window_rates(times: np.ndarray, position: np.ndarray, mask: np.ndarray, froz
     speed is how fast its fastest particle jiggles."""
     n = len(times)
     vmax, v99, span = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    back = np.searchsorted(times, times - window * (1.0 - 1e-9), side="right") - 1  # latest snapshot W back
+    back = window_back(times, window)
     for i, j in enumerate(back):
         if j < 0:
             continue
