@@ -475,14 +475,23 @@ class AMGCG(LinearSolver):
     the first solve after the setup add up to the cost of a setup (the "ski
     rental" rule, within a factor 2 of the best schedule), or when the matrix
     size changes. The cost of a setup is counted in iterations, a fixed
-    figure measured once (36 ms setup against 0.7 ms per iteration at 8k
-    unknowns), not timed at run time, so that the schedule, and with it the
-    run, is reproducible.
+    figure measured once (``setup_cost_iterations``), not timed at run time,
+    so that the schedule, and with it the run, is reproducible.
     """
 
     name = "amg"
     max_coarse = 300  # unknowns on the coarsest level, solved exactly with a dense inverse
-    setup_cost_iterations = 50  # one setup costs about this many preconditioned iterations
+    # one setup costs about this many preconditioned iterations: 35 ms against 0.3-0.37 ms per iteration at
+    # hamada1998, l0 = 0.01 m (7.9k unknowns; docs/performance.md, "The solvers' hierarchy")
+    setup_cost_iterations = 100
+    # Strength of connection (pyamg's "symmetric" measure): a_ij counts for aggregation when
+    # |a_ij| >= theta sqrt(a_ii a_jj). pyamg's default, theta = 0, takes every neighbour of the 29-point MPS
+    # Laplacian (re = 3.1 l0) as strong: aggregates of about 36 particles, a 2-level hierarchy (7.9k -> 220
+    # unknowns at hamada1998, l0 = 0.01 m) and 13-14 iterations to 1e-6. In the interior of a lattice
+    # |a_ij| / a_ii = w(r) / n0 is 0.11 at r = l0, 0.063 at sqrt(2) l0 and 0.029 at 2 l0, so theta = 0.05 keeps
+    # the 8 nearest neighbours (the 3 x 3 stencil in 2D) as strong: 3 levels (7.9k -> 850 -> 60), 8-9 iterations,
+    # about 20% less time per solve, set-ups included (docs/performance.md, "The solvers' hierarchy").
+    strength_theta = 0.05
     sweeps = 1  # Jacobi sweeps before and after each coarse correction (1: 15 cheaper iterations beat 11 with 2)
 
     def __init__(self, tolerance, max_iterations):
@@ -511,7 +520,8 @@ class AMGCG(LinearSolver):
             for c in range(self.block):
                 B[c::self.block, c] = 1.0
             kw["B"] = B
-        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric", **kw)
+        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric",
+                                               strength=("symmetric", {"theta": self.strength_theta}), **kw)
         mats = [lv.A.tocsr() for lv in ml.levels]
         n = np.array([M.shape[0] for M in mats], dtype=np.int64)
         vo = np.concatenate(([0], np.cumsum(n))).astype(np.int64)

@@ -13,6 +13,7 @@ Dam-break set-ups of growing size (a water column 0.25 m x 0.5 m in a tank
     python scripts/bench.py --json > bench.json   # machine-readable, to compare runs
     python scripts/bench.py --cold-cache          # empty numba cache: measures true compile time
     python scripts/bench.py --liquefied 1e-10 1e-8 1e-6   # the implicit viscous path at these viscous tolerances
+    python scripts/bench.py --case-scaling hamada1998 hamada1998_liquefied   # cost against size, 8k-128k particles
 
 Every set-up runs in its own process, so peak memory (RSS high-water mark)
 is per set-up. Reported per set-up:
@@ -43,6 +44,15 @@ tolerance (m/s); then the viscous system of one more step solved 20 times
 with one AMG hierarchy, both velocity components together
 (``solve_columns``) against one after the other: ms per solve, and whether
 the two agree bit for bit.
+
+``--case-scaling CASE ...``: cost against size of a case file of cases/ (the
+two-material hamada1998, the implicit-viscosity hamada1998_liquefied, the
+latter drained as for ``--liquefied``) at the spacings ``--case-spacings``
+(default 0.01, 0.005, 0.0025 m: 8.5k, 32k and 128k particles), ``--steps``
+(default 20 here) steps of dt = 1e-3 s x l0 / 0.01 m (the same Courant
+number at every spacing) after ``--warmup`` untimed ones from the case's
+start: ms per step, per phase, the pressure iterations, and the exponent k of
+time per step ~ N^k between the smallest and the largest set-up.
 """
 
 from __future__ import annotations
@@ -255,6 +265,35 @@ def _viscous_columns(st, p, dt, repeats: int = 20) -> dict:
             "viscous_columns_bitwise_equal": all(np.array_equal(X[:, c], alone[c]) for c in range(B.shape[1]))}
 
 
+def run_case_size(name: str, l0: float, steps: int, warmup: int) -> dict:
+    """One --case-scaling set-up, in this process: the case at spacing l0, `steps` timed steps after `warmup`."""
+    import numpy as np
+
+    from mps_cli.case import load_case
+    from mps_cli.particles import build_particles
+    from mps_cli.stepper import Stepper
+
+    sets = [f"particles.spacing={l0!r}"]
+    if name == "hamada1998_liquefied":  # drained: the Mohr-Coulomb viscosities of a late run (as --liquefied)
+        sets.append("materials.sand.rheology.initial_pore_pressure_ratio=0.0")
+    case = load_case(ROOT / "cases" / f"{name}.toml", sets)
+    p = build_particles(case)
+    st = Stepper(case, p)
+    dt = 1e-3 * l0 / 0.01
+    for _ in range(warmup):
+        st.step(p, dt)
+    st.timers.clear()
+    iters = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        iters.append(st.step(p, dt).iterations)
+    total = time.perf_counter() - t0
+    return {"case": f"scaling {name}", "particles": int(p.n), "spacing": l0, "dt": dt, "steps": steps,
+            "ms_per_step": 1e3 * total / steps, "ms_per_phase": {k: 1e3 * v / steps for k, v in st.timers.items()},
+            "solver_iterations_mean": float(np.mean(iters)),
+            "viscous_iterations_last": None if st.viscous is None else int(st.viscous.iterations)}
+
+
 def run_hamada(env) -> dict:
     """`mps run cases/hamada1998.toml` in a fresh process: wall time with compilation or cache load."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -280,6 +319,14 @@ def run_hamada(env) -> dict:
 
 
 def _print(res: dict):
+    if res.get("case", "").startswith("scaling "):
+        print(f"{res['case'][8:]} {res['particles']} particles (l0 = {res['spacing']:g} m, dt = {res['dt']:.3g} s): "
+              f"{res['ms_per_step']:.1f} ms/step over {res['steps']} steps, pressure iterations mean "
+              f"{res['solver_iterations_mean']:.1f}"
+              + ("" if res["viscous_iterations_last"] is None else
+                 f", viscous iterations (last step) {res['viscous_iterations_last']}"))
+        print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
+        return
     if res.get("case", "").startswith("hamada1998_liquefied"):
         print(f"{res['case']}, viscous_tolerance {res['viscous_tolerance']:g}: {res['ms_per_step']:.1f} ms/step over "
               f"{res['steps']} steps (dt {res['dt']:g} s, {res['particles']} particles); viscous iterations per step mean "
@@ -334,7 +381,12 @@ def main(argv=None):
     ap.add_argument("--liquefied", nargs="+", type=float, default=None, metavar="TOL",
                     help="only the implicit viscous path, at these solver.viscous_tolerance values (module docstring)")
     ap.add_argument("--warmup", type=int, default=20, help="--liquefied: untimed steps before the timed ones (default 20)")
+    ap.add_argument("--case-scaling", nargs="+", default=None, metavar="CASE",
+                    help="only cost against size of these cases/ files (module docstring)")
+    ap.add_argument("--case-spacings", nargs="+", type=float, default=[0.01, 0.005, 0.0025], metavar="L0",
+                    help="--case-scaling: the spacings, m (default 0.01 0.005 0.0025)")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
+    ap.add_argument("--one-case", nargs=2, default=None, help=argparse.SUPPRESS)  # child: one case, one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
     a = ap.parse_args(argv)
     results = []
@@ -345,6 +397,26 @@ def main(argv=None):
         if not a.json:
             _print(res)
 
+    if a.one_case is not None:
+        print(json.dumps(run_case_size(a.one_case[0], float(a.one_case[1]), a.steps, a.warmup)))
+        return 0
+    if a.case_scaling:
+        import math
+
+        steps = a.steps if "--steps" in (argv if argv is not None else sys.argv) else 20
+        for name in a.case_scaling:
+            first = None
+            for l0 in a.case_spacings:
+                res = _child([sys.executable, str(Path(__file__).resolve()), "--one-case", name, repr(l0),
+                              "--steps", str(steps), "--warmup", str(a.warmup)])
+                add(res)
+                first = first or res
+            if len(a.case_spacings) > 1 and not a.json:
+                k = math.log(res["ms_per_step"] / first["ms_per_step"]) / math.log(res["particles"] / first["particles"])
+                print(f"scaling: {name} time per step ~ N^{k:.2f} from {first['particles']} to {res['particles']} particles")
+        if a.json:
+            print(json.dumps(results, indent=2))
+        return 0
     if a.one_liquefied is not None:
         print(json.dumps(run_liquefied(a.one_liquefied, a.steps, a.warmup)))
         return 0
