@@ -32,3 +32,17 @@ def test_bench_liquefied_reports_the_implicit_viscous_path():
     assert "explicit" in ref["ms_per_phase"] and ref["ms_per_step"] > 0 and ref["direct_fallbacks"] == 0
     # the velocity components solved together are those solved one by one, bit for bit (linsolve.solve_columns)
     assert ref["viscous_columns_bitwise_equal"] and ref["viscous_solve_ms_together"] > 0
+
+
+def test_bench_case_scaling_reports_each_spacing():
+    """--case-scaling: one set-up per case and spacing, with the time per step and its phases."""
+    out = subprocess.run([sys.executable, str(BENCH), "--case-scaling", "hamada1998", "--case-spacings", "0.04", "0.02",
+                          "--steps", "2", "--warmup", "1", "--json"], check=True, capture_output=True, text=True,
+                         timeout=600)
+    res = json.loads(out.stdout)
+    assert [r["spacing"] for r in res] == [0.04, 0.02]
+    assert res[1]["particles"] > 3 * res[0]["particles"]
+    for r in res:
+        assert r["case"] == "scaling hamada1998" and r["steps"] == 2 and r["ms_per_step"] > 0
+        assert r["dt"] == 1e-3 * r["spacing"] / 0.01 and r["solver_iterations_mean"] > 0
+        assert set(r["ms_per_phase"]) >= {"neighbours", "explicit", "assembly", "solve", "correction"}
