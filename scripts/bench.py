@@ -52,7 +52,15 @@ latter drained as for ``--liquefied``) at the spacings ``--case-spacings``
 (default 20 here) steps of dt = 1e-3 s x l0 / 0.01 m (the same Courant
 number at every spacing) after ``--warmup`` untimed ones from the case's
 start: ms per step, per phase, the pressure iterations, and the exponent k of
-time per step ~ N^k between the smallest and the largest set-up.
+time per step ~ N^k between the smallest and the largest set-up. With
+``--sim-time T`` instead: the case's own run (its adaptive step, no output)
+from its start to T s, with its AMG set-ups, e.g. ``--case-scaling hamada1998
+--case-spacings 0.01 --sim-time 2``.
+
+``--amg-theta`` and ``--amg-setup-cost`` set the AMG solver's strength
+threshold and setup cost (``linsolve.AMGCG``) in the in-process set-ups, to
+compare hierarchies: ``--amg-theta 0 --amg-setup-cost 50`` is the hierarchy
+before 2026-12-21.
 """
 
 from __future__ import annotations
@@ -265,33 +273,54 @@ def _viscous_columns(st, p, dt, repeats: int = 20) -> dict:
             "viscous_columns_bitwise_equal": all(np.array_equal(X[:, c], alone[c]) for c in range(B.shape[1]))}
 
 
-def run_case_size(name: str, l0: float, steps: int, warmup: int) -> dict:
-    """One --case-scaling set-up, in this process: the case at spacing l0, `steps` timed steps after `warmup`."""
+def run_case_size(name: str, l0: float, steps: int, warmup: int, sim_time: float | None = None) -> dict:
+    """One --case-scaling set-up, in this process: the case at spacing l0, `steps` timed steps of a fixed dt after
+    `warmup`; or, with `sim_time`, the case's own (adaptive) run from its start to `sim_time` s, no output."""
     import numpy as np
 
     from mps_cli.case import load_case
     from mps_cli.particles import build_particles
+    from mps_cli.simulation import Simulation
     from mps_cli.stepper import Stepper
 
     sets = [f"particles.spacing={l0!r}"]
-    if name == "hamada1998_liquefied":  # drained: the Mohr-Coulomb viscosities of a late run (as --liquefied)
+    if name == "hamada1998_liquefied" and sim_time is None:  # drained: the Mohr-Coulomb viscosities of a late run
         sets.append("materials.sand.rheology.initial_pore_pressure_ratio=0.0")
     case = load_case(ROOT / "cases" / f"{name}.toml", sets)
     p = build_particles(case)
-    st = Stepper(case, p)
-    dt = 1e-3 * l0 / 0.01
-    for _ in range(warmup):
-        st.step(p, dt)
-    st.timers.clear()
-    iters = []
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        iters.append(st.step(p, dt).iterations)
-    total = time.perf_counter() - t0
+    if sim_time is not None:
+        sim = Simulation(case, p)
+        t0 = time.perf_counter()
+        stats = sim.run(end_time=sim_time, initial_output=False)
+        total, st, iters, dt = time.perf_counter() - t0, sim.stepper, stats.iterations, None
+        steps = stats.steps
+    else:
+        st = Stepper(case, p)
+        dt = 1e-3 * l0 / 0.01
+        for _ in range(warmup):
+            st.step(p, dt)
+        st.timers.clear()
+        iters = []
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            iters.append(st.step(p, dt).iterations)
+        total = time.perf_counter() - t0
     return {"case": f"scaling {name}", "particles": int(p.n), "spacing": l0, "dt": dt, "steps": steps,
+            "sim_time": sim_time, "wall_seconds": total,
             "ms_per_step": 1e3 * total / steps, "ms_per_phase": {k: 1e3 * v / steps for k, v in st.timers.items()},
-            "solver_iterations_mean": float(np.mean(iters)),
+            "solver_iterations_mean": float(np.mean(iters)), "amg_setups": getattr(st.solver, "setups", None),
             "viscous_iterations_last": None if st.viscous is None else int(st.viscous.iterations)}
+
+
+def amg_options(theta: float | None, setup_cost: int | None) -> None:
+    """--amg-theta / --amg-setup-cost: the AMG solver's strength threshold and setup cost (linsolve.AMGCG), for
+    comparing hierarchies; in-process set-ups only."""
+    from mps_cli.linsolve import AMGCG
+
+    if theta is not None:
+        AMGCG.strength_theta = theta
+    if setup_cost is not None:
+        AMGCG.setup_cost_iterations = setup_cost
 
 
 def run_hamada(env) -> dict:
@@ -320,7 +349,9 @@ def run_hamada(env) -> dict:
 
 def _print(res: dict):
     if res.get("case", "").startswith("scaling "):
-        print(f"{res['case'][8:]} {res['particles']} particles (l0 = {res['spacing']:g} m, dt = {res['dt']:.3g} s): "
+        how = (f"dt = {res['dt']:.3g} s" if res["dt"] is not None else
+               f"its own run to {res['sim_time']:g} s: {res['wall_seconds']:.1f} s wall, {res['amg_setups']} AMG set-ups")
+        print(f"{res['case'][8:]} {res['particles']} particles (l0 = {res['spacing']:g} m, {how}): "
               f"{res['ms_per_step']:.1f} ms/step over {res['steps']} steps, pressure iterations mean "
               f"{res['solver_iterations_mean']:.1f}"
               + ("" if res["viscous_iterations_last"] is None else
@@ -385,6 +416,10 @@ def main(argv=None):
                     help="only cost against size of these cases/ files (module docstring)")
     ap.add_argument("--case-spacings", nargs="+", type=float, default=[0.01, 0.005, 0.0025], metavar="L0",
                     help="--case-scaling: the spacings, m (default 0.01 0.005 0.0025)")
+    ap.add_argument("--amg-theta", type=float, default=None,
+                    help="AMG strength threshold (linsolve.AMGCG.strength_theta) of the in-process set-ups")
+    ap.add_argument("--amg-setup-cost", type=int, default=None,
+                    help="AMG setup cost in iterations (linsolve.AMGCG.setup_cost_iterations) of the in-process set-ups")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
     ap.add_argument("--one-case", nargs=2, default=None, help=argparse.SUPPRESS)  # child: one case, one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
@@ -397,8 +432,11 @@ def main(argv=None):
         if not a.json:
             _print(res)
 
+    amg_options(a.amg_theta, a.amg_setup_cost)
+    amg = [f for flag, v in (("--amg-theta", a.amg_theta), ("--amg-setup-cost", a.amg_setup_cost)) if v is not None
+           for f in (flag, repr(v))]  # passed on to the child processes
     if a.one_case is not None:
-        print(json.dumps(run_case_size(a.one_case[0], float(a.one_case[1]), a.steps, a.warmup)))
+        print(json.dumps(run_case_size(a.one_case[0], float(a.one_case[1]), a.steps, a.warmup, a.sim_time)))
         return 0
     if a.case_scaling:
         import math
@@ -408,7 +446,8 @@ def main(argv=None):
             first = None
             for l0 in a.case_spacings:
                 res = _child([sys.executable, str(Path(__file__).resolve()), "--one-case", name, repr(l0),
-                              "--steps", str(steps), "--warmup", str(a.warmup)])
+                              "--steps", str(steps), "--warmup", str(a.warmup), *amg]
+                             + ([] if a.sim_time is None else ["--sim-time", repr(a.sim_time)]))
                 add(res)
                 first = first or res
             if len(a.case_spacings) > 1 and not a.json:
@@ -426,7 +465,7 @@ def main(argv=None):
         ref = None
         for tol in a.liquefied:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--one-liquefied", repr(tol), "--steps", str(a.steps),
-                   "--warmup", str(a.warmup)]
+                   "--warmup", str(a.warmup), *amg]
             res = _child(cmd)
             vel = np.array(res.pop("sand_velocity"))
             ref = vel if ref is None else ref
@@ -452,7 +491,7 @@ def main(argv=None):
     spacings = [a.spacing] if a.spacing else [spacing_for(SIZES[s], a.dim) for s in a.sizes]
     for l0 in spacings:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--one", repr(l0), "--steps", str(a.steps), "--solver", a.solver,
-               "--dim", str(a.dim)]
+               "--dim", str(a.dim), *amg]
         if a.sim_time is not None:
             cmd += ["--sim-time", repr(a.sim_time)]
         if a.tolerance is not None:
