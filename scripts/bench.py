@@ -432,7 +432,10 @@ def main(argv=None):
         if not a.json:
             _print(res)
 
-    amg_options(a.amg_theta, a.amg_setup_cost)
+    if a.one_case is not None or a.one_liquefied is not None or a.one is not None:
+        # children only: importing the kernels in the parent would leave its mps-cli marker, and every child would
+        # then wait passively (mps_cli/threads.py)
+        amg_options(a.amg_theta, a.amg_setup_cost)
     amg = [f for flag, v in (("--amg-theta", a.amg_theta), ("--amg-setup-cost", a.amg_setup_cost)) if v is not None
            for f in (flag, repr(v))]  # passed on to the child processes
     if a.one_case is not None:
