@@ -288,8 +288,13 @@ def run_case_size(name: str, l0: float, steps: int, warmup: int, sim_time: float
         sets.append("materials.sand.rheology.initial_pore_pressure_ratio=0.0")
     case = load_case(ROOT / "cases" / f"{name}.toml", sets)
     p = build_particles(case)
+    viscous = []  # viscous iterations per step (both components), of the implicit viscous step
     if sim_time is not None:
-        sim = Simulation(case, p)
+        def count(sim):
+            if sim.stepper.viscous is not None:
+                viscous.append(sim.stepper.viscous.iterations)
+
+        sim = Simulation(case, p, on_step=count)
         t0 = time.perf_counter()
         stats = sim.run(end_time=sim_time, initial_output=False)
         total, st, iters, dt = time.perf_counter() - t0, sim.stepper, stats.iterations, None
@@ -304,12 +309,15 @@ def run_case_size(name: str, l0: float, steps: int, warmup: int, sim_time: float
         t0 = time.perf_counter()
         for _ in range(steps):
             iters.append(st.step(p, dt).iterations)
+            if st.viscous is not None:
+                viscous.append(st.viscous.iterations)
         total = time.perf_counter() - t0
     return {"case": f"scaling {name}", "particles": int(p.n), "spacing": l0, "dt": dt, "steps": steps,
             "sim_time": sim_time, "wall_seconds": total,
             "ms_per_step": 1e3 * total / steps, "ms_per_phase": {k: 1e3 * v / steps for k, v in st.timers.items()},
             "solver_iterations_mean": float(np.mean(iters)), "amg_setups": getattr(st.solver, "setups", None),
-            "viscous_iterations_last": None if st.viscous is None else int(st.viscous.iterations)}
+            "viscous_iterations_mean": float(np.mean(viscous)) if viscous else None,
+            "viscous_amg_setups": None if st.viscous is None else getattr(st.viscous.solver, "setups", None)}
 
 
 def amg_options(theta: float | None, setup_cost: int | None) -> None:
@@ -354,8 +362,9 @@ def _print(res: dict):
         print(f"{res['case'][8:]} {res['particles']} particles (l0 = {res['spacing']:g} m, {how}): "
               f"{res['ms_per_step']:.1f} ms/step over {res['steps']} steps, pressure iterations mean "
               f"{res['solver_iterations_mean']:.1f}"
-              + ("" if res["viscous_iterations_last"] is None else
-                 f", viscous iterations (last step) {res['viscous_iterations_last']}"))
+              + ("" if res["viscous_iterations_mean"] is None else
+                 f", viscous iterations per step mean {res['viscous_iterations_mean']:.1f} (both components), "
+                 f"viscous AMG set-ups {res['viscous_amg_setups']}"))
         print("  per phase (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in res["ms_per_phase"].items()))
         return
     if res.get("case", "").startswith("hamada1998_liquefied"):
