@@ -397,6 +397,14 @@ def _print(res: dict):
           f"warm-up {res['warmup_seconds']:.1f} s ({res['warmup_cpu_seconds']:.1f} s CPU)")
 
 
+def _print_scaling(r0: dict, r1: dict, label: str = "") -> None:
+    """The exponent k of time per step ~ N^k between two set-ups."""
+    import math
+
+    k = math.log(r1["ms_per_step"] / r0["ms_per_step"]) / math.log(r1["particles"] / r0["particles"])
+    print(f"scaling: {label}time per step ~ N^{k:.2f} from {r0['particles']} to {r1['particles']} particles")
+
+
 def _child(cmd: list[str], env=None) -> dict:
     """Run one set-up in a child process (its own peak memory and numba state); its last stdout line, as JSON."""
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
@@ -409,7 +417,8 @@ def main(argv=None):
     ap.add_argument("--spacing", type=float, default=None, help="one set-up at this l0 (m) instead of --sizes")
     ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
                     help="dimension of the dam break (3: the column 0.25 m wide across a 0.25 m tank)")
-    ap.add_argument("--steps", type=int, default=100, help="timed steps per set-up (default 100)")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="timed steps per set-up (default 100; 20 with --case-scaling)")
     ap.add_argument("--sim-time", type=float, default=None, help="simulated seconds per set-up instead of --steps")
     ap.add_argument("--solver", default="amg", help="linear solver: amg (default), cg, bicgstab, direct")
     ap.add_argument("--tolerance", type=float, default=None, help="solver.tolerance (default: the case-file default)")
@@ -420,7 +429,7 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print one JSON list instead of text")
     ap.add_argument("--liquefied", nargs="+", type=float, default=None, metavar="TOL",
                     help="only the implicit viscous path, at these solver.viscous_tolerance values (module docstring)")
-    ap.add_argument("--warmup", type=int, default=20, help="--liquefied: untimed steps before the timed ones (default 20)")
+    ap.add_argument("--warmup", type=int, default=20, help="--liquefied, --case-scaling: untimed steps before the timed ones (default 20)")
     ap.add_argument("--case-scaling", nargs="+", default=None, metavar="CASE",
                     help="only cost against size of these cases/ files (module docstring)")
     ap.add_argument("--case-spacings", nargs="+", type=float, default=[0.01, 0.005, 0.0025], metavar="L0",
@@ -433,6 +442,8 @@ def main(argv=None):
     ap.add_argument("--one-case", nargs=2, default=None, help=argparse.SUPPRESS)  # child: one case, one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
     a = ap.parse_args(argv)
+    if a.steps is None:
+        a.steps = 20 if a.case_scaling else 100
     results = []
 
     def add(res: dict):
@@ -451,20 +462,16 @@ def main(argv=None):
         print(json.dumps(run_case_size(a.one_case[0], float(a.one_case[1]), a.steps, a.warmup, a.sim_time)))
         return 0
     if a.case_scaling:
-        import math
-
-        steps = a.steps if "--steps" in (argv if argv is not None else sys.argv) else 20
         for name in a.case_scaling:
             first = None
             for l0 in a.case_spacings:
                 res = _child([sys.executable, str(Path(__file__).resolve()), "--one-case", name, repr(l0),
-                              "--steps", str(steps), "--warmup", str(a.warmup), *amg]
+                              "--steps", str(a.steps), "--warmup", str(a.warmup), *amg]
                              + ([] if a.sim_time is None else ["--sim-time", repr(a.sim_time)]))
                 add(res)
                 first = first or res
             if len(a.case_spacings) > 1 and not a.json:
-                k = math.log(res["ms_per_step"] / first["ms_per_step"]) / math.log(res["particles"] / first["particles"])
-                print(f"scaling: {name} time per step ~ N^{k:.2f} from {first['particles']} to {res['particles']} particles")
+                _print_scaling(first, res, f"{name} ")
         if a.json:
             print(json.dumps(results, indent=2))
         return 0
@@ -512,11 +519,7 @@ def main(argv=None):
             cmd += ["--solver-option", pair]
         add(_child(cmd, child_env()))
     if len(results) > 1 and not a.json:
-        import math
-
-        r0, r1 = results[0], results[-1]
-        k = math.log(r1["ms_per_step"] / r0["ms_per_step"]) / math.log(r1["particles"] / r0["particles"])
-        print(f"scaling: time per step ~ N^{k:.2f} from {r0['particles']} to {r1['particles']} particles")
+        _print_scaling(results[0], results[-1])
     if a.hamada:
         add(run_hamada(child_env()))
     if a.json:
