@@ -444,6 +444,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.steps is None:
         a.steps = 20 if a.case_scaling else 100
+    for name in a.case_scaling or []:
+        if not (ROOT / "cases" / f"{name}.toml").is_file():
+            ap.error(f"--case-scaling: no case cases/{name}.toml")
     results = []
 
     def add(res: dict):
