@@ -278,7 +278,6 @@ class SolverConfig:
     # (the same, not averaged: the textbook incremental pressure correction) | "none"
     viscous_pressure: str = "previous"
     viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
-    coupled_stabilization: float = 0.1  # viscous_pressure = "coupled": beta of the pressure stabilisation (coupled.py)
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
     # of the yield-stress law is taken from (rheology.py); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
@@ -363,7 +362,7 @@ PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
 VISCOSITY_SCHEMES = ("explicit", "implicit")
-VISCOUS_PRESSURES = ("previous", "incremental", "none", "coupled")  # viscous.py: smoothed / raw grad P^n, none; coupled.py
+VISCOUS_PRESSURES = ("previous", "incremental", "none")  # viscous.py: smoothed / raw grad P^n, or none
 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
@@ -445,11 +444,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                 doc="viscous term: explicit (the paper's eq. 2) or backward Euler (viscous.py)"),
         "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES,
                                 doc="implicit: the last step's pressure gradient in the viscous solve, neighbour-"
-                                    "averaged (previous), raw (incremental), or none; or coupled: velocity and "
-                                    "pressure in one system (coupled.py; no bodies, a direct solve: small cases)"),
-        "coupled_stabilization": Key("float", 0.1, in_range(1e-6, 10.0),
-                                     doc="viscous_pressure = coupled: beta of the pressure-stabilising Laplacian, "
-                                         "eps = beta / (rho (nu / l0^2 + 1 / dt)) (coupled.py)"),
+                                    "averaged (previous), raw (incremental), or none"),
         "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1),
                                  doc="implicit: relative residual of each velocity component's solve"),
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
@@ -830,15 +825,6 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     elif yielding and sv["viscosity_scheme"] == "explicit":
         ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the yield-stress "
                  f"material {yielding[0]!r} (far beyond the explicit limit); allowed with a yield stress: \"implicit\"")
-    if sv["viscous_pressure"] == "coupled":
-        if sv["viscosity_scheme"] != "implicit":
-            ctx.fail("solver.viscous_pressure", "\"coupled\" needs solver.viscosity_scheme = \"implicit\"")
-        if sv["viscosity_average"] == "particle":
-            ctx.fail("solver.viscous_pressure", "\"coupled\" needs solver.viscosity_average = \"harmonic\" or "
-                     "\"arithmetic\"")
-        if raw.get("body"):
-            ctx.fail("solver.viscous_pressure", "\"coupled\" does not support [[body]] yet; allowed with bodies: "
-                     "\"previous\", \"incremental\", \"none\"")
     if sv["re_laplacian"] < sv["re_number_density"]:
         ctx.fail("solver.re_laplacian", "must be >= solver.re_number_density")
     # the dummy rows must complete the number density of the pressure rows
