@@ -324,3 +324,17 @@ def test_the_stop_measure_takes_the_99th_percentile_of_the_mean_speed_over_one_s
     # over [t, t + 1] the creep's mean speed is 5 (2 - t) + 0.5 (t - 1) mm/s for t < 2: below 1 mm/s from t = 1.889
     assert t_stop == pytest.approx(1.9) and last == pytest.approx(5e-4)
     assert stop_time(times, positions, np.linspace(0.0, 0.04, times.size))[0] is None  # the edge moves 10 mm/s
+
+
+def test_the_coupled_layer_script_prints_the_row_profile():
+    """scripts/coupled_layer.py (the coupled-step prototype of docs/limitations.md) runs: a smoke run of two steps,
+    its summary row and the pressure of every row of the layer against the hydrostatic one."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "coupled_layer.py"), "--end-time", "0.01", "--dt",
+                          "0.005", "--no-split", "--stabilization", "rhie-chow-surface"],
+                         check=True, capture_output=True, text=True, timeout=600).stdout
+    assert "| coupled, rhie-chow-surface, beta 3 |" in out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+    assert [int(line.split("|")[1]) for line in rows] == list(range(12))
