@@ -20,7 +20,7 @@ matrix: a linear operator), P = 0 on the free surface. The continuity row uses e
 Collocated velocity and pressure with these operators admit a pressure that alternates row by row, which the
 difference gradient does not see; eps lap P damps it (pressure stabilisation, Brezzi & Pitkaranta 1984), with
 eps = beta / (rho (nu / l0^2 + 1 / dt)): beta l0^2 / (rho nu) where the viscosity dominates (the Stokes scaling),
-beta dt / rho for an inviscid fluid. Three forms (--stabilization):
+beta dt / rho for an inviscid fluid. Four forms (--stabilization):
 
 * "laplacian": eps L, L the MPS Laplacian at re_lap; it also perturbs a smooth pressure (L P != 0 at the
   boundaries);
@@ -28,6 +28,9 @@ beta dt / rho for an inviscid fluid. Three forms (--stabilization):
   which vanishes for a smooth pressure and not for the alternating one (the idea of Rhie & Chow 1983);
 * "rhie-chow-surface": the same, but the rows within re_lap of a free-surface particle keep eps L, where D G,
   truncated by the surface, does not approximate L.
+
+* "linear-exact": eps S, S the MPS Laplacian less its first-moment term, c sum_j w_kj (P_j - P_k - r_kj . g_k)
+  with g_k the corrected gradient at k (walls keep L): zero for any linear pressure, truncated or not.
 
 ``--correct-surface`` multiplies every fluid row's gradient, the free surface's included, by the inverse of its
 corrective matrix (operators.gradient_correction, Khayyer & Gotoh 2011; smallest eigenvalue 0.2), which makes the
@@ -45,7 +48,6 @@ hydrostatic rho g (y_top - y): a mean over the lower half can hide a pressure th
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -65,8 +67,8 @@ from mps_cli.particles import build_particles  # noqa: E402
 from mps_cli.stepper import Stepper  # noqa: E402
 
 LENGTH, ROWS, L0 = 0.4, 12, 0.0025  # the layer of granular_incline.make_case's defaults
-STABILIZATIONS = ("laplacian", "rhie-chow", "rhie-chow-surface")
-DEFAULT_BETA = {"laplacian": 0.1, "rhie-chow": 1.0, "rhie-chow-surface": 3.0}
+STABILIZATIONS = ("laplacian", "rhie-chow", "rhie-chow-surface", "linear-exact")
+DEFAULT_BETA = {"laplacian": 0.1, "rhie-chow": 1.0, "rhie-chow-surface": 3.0, "linear-exact": 1.0}
 
 
 def _pairs(pos, kind, start, index, re):
@@ -145,7 +147,23 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
     nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
     eps = beta / (rho * (nu / c.l0 ** 2 + 1.0 / dt))
 
-    if stabilization != "laplacian":  # Rhie-Chow: only the part of L that D G does not already hold
+    if stabilization == "linear-exact":  # L less its first-moment term: zero for any linear pressure
+        # (S P)_k = c sum_j w_kj (P_j - P_k - r_kj . g_k), g_k the corrected gradient at k (fluid rows; walls keep L)
+        minv = gradient_correction(p.position, p.kind, surface, s_start, s_index, c.re_n, c.n0, 0.5)[rows]
+        blocks = [sp.diags(minv[:, d, e]) for d in range(dim) for e in range(dim)]
+        Gc = sp.bmat([[blocks[d * dim + e] for e in range(dim)] for d in range(dim)], format="csr") @ G
+        _, _, ldx, _ = _pairs(p.position, p.kind, start, index, c.re_lap)
+        okf = ok & (row_of[li] >= 0)
+        fi, fj, fv = [], [], []
+        for d in range(dim):
+            mom = np.bincount(li[okf], weights=lw[okf] * ldx[okf, d], minlength=n)  # c sum_j w_kj r_kj,d
+            sel = (pcol >= 0) & (row_of >= 0)
+            fi.append(pcol[sel])
+            fj.append(d * m + row_of[sel])
+            fv.append(mom[sel])
+        F = sp.csr_matrix((np.concatenate(fv), (np.concatenate(fi), np.concatenate(fj))), shape=(pk.size, dim * m))
+        L = L - F @ Gc
+    elif stabilization != "laplacian":  # Rhie-Chow: only the part of L that D G does not already hold
         DG = (-G.T.tocsr() if adjoint else D) @ G
         if stabilization == "rhie-chow-surface":  # rows within re_lap of the free surface keep the whole L
             near = np.zeros(n, dtype=bool)
@@ -211,9 +229,10 @@ def main(argv=None) -> int:
     ap.add_argument("--end-time", type=float, default=1.0, help="s (default 1)")
     ap.add_argument("--dt", type=float, default=1e-3, help="the coupled step's fixed time step, s (default 1e-3)")
     ap.add_argument("--stabilization", choices=STABILIZATIONS, action="append", default=None,
-                    help="the pressure stabilisation (repeatable; default all three)")
+                    help="the pressure stabilisation (repeatable; default all four)")
     ap.add_argument("--beta", type=float, default=None,
-                    help="its factor (default: 0.1 for laplacian, 1 for rhie-chow, 3 for rhie-chow-surface)")
+                    help="its factor (default: 0.1 for laplacian, 1 for rhie-chow and linear-exact, 3 for "
+                         "rhie-chow-surface)")
     ap.add_argument("--divergence", choices=("mps", "adjoint"), default="mps", help="the continuity row's divergence")
     ap.add_argument("--gamma", type=float, default=0.01, help="number-density relaxation of the continuity row")
     ap.add_argument("--correct-surface", action="store_true",
