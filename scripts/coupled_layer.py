@@ -34,7 +34,8 @@ beta dt / rho for an inviscid fluid. Four forms (--stabilization):
 
 ``--correct-surface`` multiplies every fluid row's gradient, the free surface's included, by the inverse of its
 corrective matrix (operators.gradient_correction, Khayyer & Gotoh 2011; smallest eigenvalue 0.2), which makes the
-one-sided gradient of the surface rows exact for a linear pressure.
+one-sided gradient of the surface rows exact for a linear pressure. ``--surface-pressure half-spacing`` gives
+the free-surface particles the pressure rho |g| l0 / 2 of a point half a spacing below the surface instead of 0.
 
 Printed for each: the pressure of the lower half of the layer's mid part against its overburden per 0.1 s (the
 measure of granular_incline.py), its min / mean / max after 0.1 s, and the mid part's largest row-mean speed along
@@ -91,7 +92,8 @@ def direct_solve(K, b):
 
 
 def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: float,
-                 stabilization: str = "rhie-chow-surface", correct_surface: bool = False) -> None:
+                 stabilization: str = "rhie-chow-surface", correct_surface: bool = False,
+                 surface_pressure: str = "zero") -> None:
     """One monolithic step (module docstring) of the particles `p`, in place, with the pressure stabilisation
     `stabilization` (STABILIZATIONS)."""
     c, s = st.c, st.case.solver
@@ -119,6 +121,16 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
             gj.append(pcol[b][ok])
             gv.append(sign * cf[ok] * dx[ok, d])
     G = sp.csr_matrix((np.concatenate(gv), (np.concatenate(gi), np.concatenate(gj))), shape=(dim * m, pk.size))
+    ps = np.flatnonzero(surface & (p.kind != DUMMY))  # the free-surface particles: P = p_s, known
+    p_s = (0.5 * c.l0 * float(np.linalg.norm(st.gravity)) * p.density[ps] if surface_pressure == "half-spacing"
+           else np.zeros(ps.size))  # Pa
+    scol = np.full(n, -1, dtype=np.int64)
+    scol[ps] = np.arange(ps.size)
+    ok = (row_of[i] >= 0) & (scol[j] >= 0)  # + P_j of a surface partner j
+    Gs = sp.csr_matrix((np.concatenate([cf[ok] * dx[ok, d] for d in range(dim)]),
+                        (np.concatenate([d * m + row_of[i][ok] for d in range(dim)]), np.tile(scol[j][ok], dim))),
+                       shape=(dim * m, ps.size))
+    g_s = Gs @ p_s  # the surface pressures' part of the gradient, to the right-hand side
     if correct_surface:  # the corrective matrix M_i^-1 on every fluid row, the free surface's included
         minv = gradient_correction(p.position, p.kind, np.zeros(n, dtype=np.bool_), s_start, s_index, c.re_n, c.n0,
                                    0.2)[rows]  # (m, dim, dim)
@@ -143,6 +155,8 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
     diag = np.bincount(pcol[li][ok], weights=lw[ok], minlength=pk.size)
     both = ok & (pcol[lj] >= 0)
     L = sp.csr_matrix((lw[both], (pcol[li][both], pcol[lj][both])), shape=(pk.size, pk.size)) - sp.diags(diag)
+    oks = ok & (scol[lj] >= 0)
+    l_s = np.bincount(pcol[li][oks], weights=lw[oks] * p_s[scol[lj][oks]], minlength=pk.size)  # L's known part
     rho = p.density[pk]
     nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
     eps = beta / (rho * (nu / c.l0 ** 2 + 1.0 / dt))
@@ -171,17 +185,18 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
             DG = sp.diags((~near[pk]).astype(float)) @ DG
         L = L - DG
     K = sp.bmat([[sp.kron(sp.identity(dim), A), dt * G], [D, -sp.diags(eps) @ L]], format="csc")
-    b = np.concatenate([rhs.T.reshape(-1), gamma * (nd[pk] - c.n0) / (c.n0 * dt)])
+    b = np.concatenate([rhs.T.reshape(-1) - dt * g_s, gamma * (nd[pk] - c.n0) / (c.n0 * dt) + eps * l_s])
     x = direct_solve(K, b)
     u = x[: dim * m].reshape(dim, m).T
     p.velocity[rows] = u
     p.position[rows] += dt * u
     p.pressure[:] = 0.0
     p.pressure[pk] = x[dim * m:]
+    p.pressure[ps] = p_s
 
 
 def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamma: float, dt: float,
-                    stabilization: str, correct_surface: bool = False) -> dict:
+                    stabilization: str, correct_surface: bool = False, surface_pressure: str = "zero") -> dict:
     """The layer run with :func:`coupled_step`: times and the lower half's pressure / overburden per 0.1 s, the mid
     part's largest row-mean speed along the layer over the last 1 s (m/s), and at the end each row's mean pressure
     against rho g (y_top - y) (y_top the top row's centre, where P = 0) (Pa)."""
@@ -205,7 +220,7 @@ def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamm
             if not np.isfinite(ratio[-1]) or np.abs(p.velocity).max() > 10.0:
                 break
         if k < steps:
-            coupled_step(st, p, dt, beta, adjoint, gamma, stabilization, correct_surface)
+            coupled_step(st, p, dt, beta, adjoint, gamma, stabilization, correct_surface, surface_pressure)
     times = np.array(times)
     j = int(np.searchsorted(times, times[-1] - 1.0 - 1e-9))  # the snapshot 1 s before the last (or the first)
     ux = (positions[-1][:, 0] - positions[j][:, 0]) / max(times[-1] - times[j], dt)
@@ -237,6 +252,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gamma", type=float, default=0.01, help="number-density relaxation of the continuity row")
     ap.add_argument("--correct-surface", action="store_true",
                     help="the corrective matrix on every fluid row's gradient, the free surface's included")
+    ap.add_argument("--surface-pressure", choices=("zero", "half-spacing"), default="zero",
+                    help="the free-surface particles' pressure: 0, or rho |g| l0 / 2 (half a spacing deep)")
     ap.add_argument("--no-split", action="store_true", help="skip the split step's run")
     a = ap.parse_args(argv)
     print("| step | pressure / overburden, lower half, min / mean / max after 0.1 s | mid part: largest row-mean x speed "
@@ -251,7 +268,7 @@ def main(argv=None) -> int:
     for stab in a.stabilization or list(STABILIZATIONS):
         beta = a.beta if a.beta is not None else DEFAULT_BETA[stab]
         m = coupled_measure(a.newtonian, a.end_time, beta, a.divergence == "adjoint", a.gamma, a.dt, stab,
-                            a.correct_surface)
+                            a.correct_surface, a.surface_pressure)
         label = f"coupled, {stab}, beta {beta:g}" + (", corrected surface" if a.correct_surface else "")
         profiles[label] = m["profile"]
         print(_row(label, m["times"], m["pressure_ratio"], m["speed"]), flush=True)
