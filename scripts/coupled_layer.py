@@ -36,6 +36,8 @@ beta dt / rho for an inviscid fluid. Four forms (--stabilization):
 corrective matrix (operators.gradient_correction, Khayyer & Gotoh 2011; smallest eigenvalue 0.2), which makes the
 one-sided gradient of the surface rows exact for a linear pressure. ``--surface-pressure half-spacing`` gives
 the free-surface particles the pressure rho |g| l0 / 2 of a point half a spacing below the surface instead of 0.
+``--density-source compression`` keeps only the compression part of the number-density term (n > n0), which a
+truncated neighbourhood under the free surface does not trigger; ``--gamma 0`` drops the term.
 
 Printed for each: the pressure of the lower half of the layer's mid part against its overburden per 0.1 s (the
 measure of granular_incline.py), its min / mean / max after 0.1 s, and the mid part's largest row-mean speed along
@@ -93,7 +95,7 @@ def direct_solve(K, b):
 
 def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: float,
                  stabilization: str = "rhie-chow-surface", correct_surface: bool = False,
-                 surface_pressure: str = "zero") -> None:
+                 surface_pressure: str = "zero", density_source: str = "full") -> None:
     """One monolithic step (module docstring) of the particles `p`, in place, with the pressure stabilisation
     `stabilization` (STABILIZATIONS)."""
     c, s = st.c, st.case.solver
@@ -185,7 +187,10 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
             DG = sp.diags((~near[pk]).astype(float)) @ DG
         L = L - DG
     K = sp.bmat([[sp.kron(sp.identity(dim), A), dt * G], [D, -sp.diags(eps) @ L]], format="csc")
-    b = np.concatenate([rhs.T.reshape(-1) - dt * g_s, gamma * (nd[pk] - c.n0) / (c.n0 * dt) + eps * l_s])
+    excess = nd[pk] - c.n0
+    if density_source == "compression":  # only a compression is undone: a truncated neighbourhood is no expansion
+        excess = np.maximum(excess, 0.0)
+    b = np.concatenate([rhs.T.reshape(-1) - dt * g_s, gamma * excess / (c.n0 * dt) + eps * l_s])
     x = direct_solve(K, b)
     u = x[: dim * m].reshape(dim, m).T
     p.velocity[rows] = u
@@ -196,11 +201,13 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
 
 
 def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamma: float, dt: float,
-                    stabilization: str, correct_surface: bool = False, surface_pressure: str = "zero") -> dict:
+                    stabilization: str, correct_surface: bool = False, surface_pressure: str = "zero",
+                    density_source: str = "full", closed: bool = False) -> dict:
     """The layer run with :func:`coupled_step`: times and the lower half's pressure / overburden per 0.1 s, the mid
     part's largest row-mean speed along the layer over the last 1 s (m/s), and at the end each row's mean pressure
     against rho g (y_top - y) (y_top the top row's centre, where P = 0) (Pa)."""
-    case = make_case(0.0, L0, ROWS, LENGTH, end_time, None, nu)
+    fill = [f"tank.max=[{LENGTH}, {2 * ROWS * L0}]"] if closed else None  # the layer fills the tank: no toe
+    case = make_case(0.0, L0, ROWS, LENGTH, end_time, fill, nu)
     p = build_particles(case)
     st = Stepper(case, p)
     grains = np.flatnonzero(p.kind == FLUID)
@@ -220,7 +227,8 @@ def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamm
             if not np.isfinite(ratio[-1]) or np.abs(p.velocity).max() > 10.0:
                 break
         if k < steps:
-            coupled_step(st, p, dt, beta, adjoint, gamma, stabilization, correct_surface, surface_pressure)
+            coupled_step(st, p, dt, beta, adjoint, gamma, stabilization, correct_surface, surface_pressure,
+                         density_source)
     times = np.array(times)
     j = int(np.searchsorted(times, times[-1] - 1.0 - 1e-9))  # the snapshot 1 s before the last (or the first)
     ux = (positions[-1][:, 0] - positions[j][:, 0]) / max(times[-1] - times[j], dt)
@@ -254,6 +262,10 @@ def main(argv=None) -> int:
                     help="the corrective matrix on every fluid row's gradient, the free surface's included")
     ap.add_argument("--surface-pressure", choices=("zero", "half-spacing"), default="zero",
                     help="the free-surface particles' pressure: 0, or rho |g| l0 / 2 (half a spacing deep)")
+    ap.add_argument("--density-source", choices=("full", "compression"), default="full",
+                    help="the number-density term: gamma (n - n0) / (n0 dt), or only its compression part, n > n0")
+    ap.add_argument("--closed", action="store_true",
+                    help="the layer fills the tank (walls at both ends, no free toe): a still tank (coupled runs)")
     ap.add_argument("--no-split", action="store_true", help="skip the split step's run")
     a = ap.parse_args(argv)
     print("| step | pressure / overburden, lower half, min / mean / max after 0.1 s | mid part: largest row-mean x speed "
@@ -268,7 +280,7 @@ def main(argv=None) -> int:
     for stab in a.stabilization or list(STABILIZATIONS):
         beta = a.beta if a.beta is not None else DEFAULT_BETA[stab]
         m = coupled_measure(a.newtonian, a.end_time, beta, a.divergence == "adjoint", a.gamma, a.dt, stab,
-                            a.correct_surface, a.surface_pressure)
+                            a.correct_surface, a.surface_pressure, a.density_source, a.closed)
         label = f"coupled, {stab}, beta {beta:g}" + (", corrected surface" if a.correct_surface else "")
         profiles[label] = m["profile"]
         print(_row(label, m["times"], m["pressure_ratio"], m["speed"]), flush=True)
