@@ -12,8 +12,8 @@ monolithic backward-Euler step for the velocity u and the pressure P together,
     div u - eps lap P = gamma (n^n - n0) / (n0 dt)          (fluid and wall particles off the free surface)
 
 with the MPS operators of the stepper: the implicit viscous matrix of viscous.py (Laplacian at re_lap), the
-difference gradient (d/n0) sum (P_j - P_i) r_ij w_ij / r_ij^2 at re_n (no minimum-pressure shift, no corrective
-matrix: a linear operator), P = 0 on the free surface. The continuity row uses either the MPS divergence
+difference gradient (d/n0) sum (P_j - P_i) r_ij w_ij / r_ij^2 at re_n (no minimum-pressure shift: a linear
+operator; the corrective matrix with --correct-surface), P = 0 on the free surface. The continuity row uses either the MPS divergence
 (d/n0) sum (u_j - u_i) . r_ij w_ij / r_ij^2 ("--divergence mps") or the negative transpose of the gradient
 ("adjoint"). The system is solved with a sparse LU factorisation (a prototype: small layers only).
 
@@ -27,8 +27,7 @@ beta dt / rho for an inviscid fluid. Four forms (--stabilization):
 * "rhie-chow": eps (L - D G), only the part of L that the product of the divergence and the gradient misses,
   which vanishes for a smooth pressure and not for the alternating one (the idea of Rhie & Chow 1983);
 * "rhie-chow-surface": the same, but the rows within re_lap of a free-surface particle keep eps L, where D G,
-  truncated by the surface, does not approximate L.
-
+  truncated by the surface, does not approximate L;
 * "linear-exact": eps S, S the MPS Laplacian less its first-moment term, c sum_j w_kj (P_j - P_k - r_kj . g_k)
   with g_k the corrected gradient at k (walls keep L): zero for any linear pressure, truncated or not.
 
@@ -37,7 +36,9 @@ corrective matrix (operators.gradient_correction, Khayyer & Gotoh 2011; smallest
 one-sided gradient of the surface rows exact for a linear pressure. ``--surface-pressure half-spacing`` gives
 the free-surface particles the pressure rho |g| l0 / 2 of a point half a spacing below the surface instead of 0.
 ``--density-source compression`` keeps only the compression part of the number-density term (n > n0), which a
-truncated neighbourhood under the free surface does not trigger; ``--gamma 0`` drops the term.
+truncated neighbourhood under the free surface does not trigger; ``--gamma 0`` drops the term. ``--closed``
+makes the layer fill its tank (walls at both ends): a still tank. ``--collision`` adds the stepper's collision
+step (operators.collision_velocity_change) after each step.
 
 Printed for each: the pressure of the lower half of the layer's mid part against its overburden per 0.1 s (the
 measure of granular_incline.py), its min / mean / max after 0.1 s, and the mid part's largest row-mean speed along
@@ -46,6 +47,7 @@ hydrostatic rho g (y_top - y): a mean over the lower half can hide a pressure th
 
     python scripts/coupled_layer.py --newtonian 50 --end-time 1
     python scripts/coupled_layer.py --newtonian 50 --end-time 0.3 --no-split --stabilization rhie-chow --beta 0.3
+    python scripts/coupled_layer.py --no-split --stabilization rhie-chow-surface --correct-surface --gamma 0
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from granular_incline import make_case, measure  # noqa: E402
 from mps_cli import pressure as ppe  # noqa: E402
 from mps_cli.neighbors import neighbor_lists  # noqa: E402
-from mps_cli.operators import DUMMY, FLUID, gradient_correction, number_density  # noqa: E402
+from mps_cli.operators import DUMMY, FLUID, collision_velocity_change, gradient_correction, number_density  # noqa: E402
 from mps_cli.particles import build_particles  # noqa: E402
 from mps_cli.stepper import Stepper  # noqa: E402
 
@@ -95,7 +97,7 @@ def direct_solve(K, b):
 
 def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: float,
                  stabilization: str = "rhie-chow-surface", correct_surface: bool = False,
-                 surface_pressure: str = "zero", density_source: str = "full") -> None:
+                 surface_pressure: str = "zero", density_source: str = "full", collision: bool = False) -> None:
     """One monolithic step (module docstring) of the particles `p`, in place, with the pressure stabilisation
     `stabilization` (STABILIZATIONS)."""
     c, s = st.c, st.case.solver
@@ -195,6 +197,11 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
     u = x[: dim * m].reshape(dim, m).T
     p.velocity[rows] = u
     p.position[rows] += dt * u
+    if collision and s.collision_distance > 0:  # the stepper's collision step, after the move
+        dv = collision_velocity_change(p.position, p.velocity, p.kind, p.density, s_start, s_index,
+                                       s.collision_distance * c.l0, s.restitution)
+        p.velocity += dv
+        p.position += dt * dv
     p.pressure[:] = 0.0
     p.pressure[pk] = x[dim * m:]
     p.pressure[ps] = p_s
@@ -202,7 +209,7 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
 
 def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamma: float, dt: float,
                     stabilization: str, correct_surface: bool = False, surface_pressure: str = "zero",
-                    density_source: str = "full", closed: bool = False) -> dict:
+                    density_source: str = "full", closed: bool = False, collision: bool = False) -> dict:
     """The layer run with :func:`coupled_step`: times and the lower half's pressure / overburden per 0.1 s, the mid
     part's largest row-mean speed along the layer over the last 1 s (m/s), and at the end each row's mean pressure
     against rho g (y_top - y) (y_top the top row's centre, where P = 0) (Pa)."""
@@ -228,7 +235,7 @@ def coupled_measure(nu: float, end_time: float, beta: float, adjoint: bool, gamm
                 break
         if k < steps:
             coupled_step(st, p, dt, beta, adjoint, gamma, stabilization, correct_surface, surface_pressure,
-                         density_source)
+                         density_source, collision)
     times = np.array(times)
     j = int(np.searchsorted(times, times[-1] - 1.0 - 1e-9))  # the snapshot 1 s before the last (or the first)
     ux = (positions[-1][:, 0] - positions[j][:, 0]) / max(times[-1] - times[j], dt)
@@ -266,6 +273,7 @@ def main(argv=None) -> int:
                     help="the number-density term: gamma (n - n0) / (n0 dt), or only its compression part, n > n0")
     ap.add_argument("--closed", action="store_true",
                     help="the layer fills the tank (walls at both ends, no free toe): a still tank (coupled runs)")
+    ap.add_argument("--collision", action="store_true", help="the stepper's collision step after each coupled step")
     ap.add_argument("--no-split", action="store_true", help="skip the split step's run")
     a = ap.parse_args(argv)
     print("| step | pressure / overburden, lower half, min / mean / max after 0.1 s | mid part: largest row-mean x speed "
@@ -280,7 +288,7 @@ def main(argv=None) -> int:
     for stab in a.stabilization or list(STABILIZATIONS):
         beta = a.beta if a.beta is not None else DEFAULT_BETA[stab]
         m = coupled_measure(a.newtonian, a.end_time, beta, a.divergence == "adjoint", a.gamma, a.dt, stab,
-                            a.correct_surface, a.surface_pressure, a.density_source, a.closed)
+                            a.correct_surface, a.surface_pressure, a.density_source, a.closed, a.collision)
         label = f"coupled, {stab}, beta {beta:g}" + (", corrected surface" if a.correct_surface else "")
         profiles[label] = m["profile"]
         print(_row(label, m["times"], m["pressure_ratio"], m["speed"]), flush=True)
