@@ -86,6 +86,12 @@ def _pairs(pos, kind, start, index, re):
     return i[keep], j[keep], dx[keep], r2[keep]
 
 
+def _block_diagonal(minv):
+    """The (dim m) x (dim m) sparse matrix applying minv[r] (m, dim, dim) to row r's components (unknown d m + r)."""
+    dim = minv.shape[1]
+    return sp.bmat([[sp.diags(minv[:, d, e]) for e in range(dim)] for d in range(dim)], format="csr")
+
+
 def direct_solve(K, b):
     """x of K x = b by SuperLU: minimum-degree ordering on K^T + K without pivoting (5 times faster here than the
     default), redone with COLAMD and partial pivoting if the residual is poor."""
@@ -114,38 +120,39 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
     pcol = np.full(n, -1, dtype=np.int64)
     pcol[pk] = np.arange(pk.size)
 
-    # gradient G: (dim m) x (pressure unknowns), grad_i P = sum_j cf (P_j - P_i) dx
+    # gradient over every non-dummy particle's pressure, (dim m) x (non-dummy): grad_i P = sum_j cf (P_j - P_i) dx;
+    # its columns split into the unknowns (G) and the free-surface particles, whose known pressure p_s goes to the
+    # right-hand side
     i, j, dx, r2 = _pairs(p.position, p.kind, s_start, s_index, c.re_n)
     cf = dim / c.n0 * (c.re_n / np.sqrt(r2) - 1.0) / r2
+    carry = np.flatnonzero(p.kind != DUMMY)
+    qcol = np.full(n, -1, dtype=np.int64)
+    qcol[carry] = np.arange(carry.size)
     gi, gj, gv = [], [], []
     for d in range(dim):
-        for a, b, sign in ((i, j, 1.0), (i, i, -1.0)):
-            ok = (row_of[a] >= 0) & (pcol[b] >= 0)
-            gi.append(d * m + row_of[a][ok])
-            gj.append(pcol[b][ok])
+        for b, sign in ((j, 1.0), (i, -1.0)):
+            ok = row_of[i] >= 0
+            gi.append(d * m + row_of[i][ok])
+            gj.append(qcol[b][ok])
             gv.append(sign * cf[ok] * dx[ok, d])
-    G = sp.csr_matrix((np.concatenate(gv), (np.concatenate(gi), np.concatenate(gj))), shape=(dim * m, pk.size))
+    G_all = sp.csr_matrix((np.concatenate(gv), (np.concatenate(gi), np.concatenate(gj))), shape=(dim * m, carry.size))
+    G = G_all[:, qcol[pk]]
     ps = np.flatnonzero(surface & (p.kind != DUMMY))  # the free-surface particles: P = p_s, known
     p_s = (0.5 * c.l0 * float(np.linalg.norm(st.gravity)) * p.density[ps] if surface_pressure == "half-spacing"
            else np.zeros(ps.size))  # Pa
     scol = np.full(n, -1, dtype=np.int64)
     scol[ps] = np.arange(ps.size)
-    ok = (row_of[i] >= 0) & (scol[j] >= 0)  # + P_j of a surface partner j
-    Gs = sp.csr_matrix((np.concatenate([cf[ok] * dx[ok, d] for d in range(dim)]),
-                        (np.concatenate([d * m + row_of[i][ok] for d in range(dim)]), np.tile(scol[j][ok], dim))),
-                       shape=(dim * m, ps.size))
-    g_s = Gs @ p_s  # the surface pressures' part of the gradient, to the right-hand side
     if correct_surface:  # the corrective matrix M_i^-1 on every fluid row, the free surface's included
-        minv = gradient_correction(p.position, p.kind, np.zeros(n, dtype=np.bool_), s_start, s_index, c.re_n, c.n0,
-                                   0.2)[rows]  # (m, dim, dim)
-        blocks = [sp.diags(minv[:, d, e]) for d in range(dim) for e in range(dim)]
-        G = sp.bmat([[blocks[d * dim + e] for e in range(dim)] for d in range(dim)], format="csr") @ G
+        M = _block_diagonal(gradient_correction(p.position, p.kind, np.zeros(n, dtype=np.bool_), s_start, s_index,
+                                                c.re_n, c.n0, 0.2)[rows])
+        G, G_all = M @ G, M @ G_all
+    g_s = G_all[:, qcol[ps]] @ p_s  # the surface pressures' part of the gradient, to the right-hand side
     if adjoint:
         D = -G.T.tocsr()
     else:  # div_k u = sum_j cf (u_j - u_k) . dx  (walls at rest: no right-hand side)
         di, dj, dv = [], [], []
         for d in range(dim):
-            for a, b, sign in ((j, j, 1.0), (i, i, -1.0)):
+            for b, sign in ((j, 1.0), (i, -1.0)):
                 ok = (pcol[i] >= 0) & (row_of[b] >= 0)
                 di.append(pcol[i][ok])
                 dj.append(d * m + row_of[b][ok])
@@ -153,13 +160,13 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
         D = sp.csr_matrix((np.concatenate(dv), (np.concatenate(di), np.concatenate(dj))), shape=(pk.size, dim * m))
 
     # pressure-stabilising Laplacian at re_lap over the pressure unknowns (free-surface partners: P = 0)
-    li, lj, _, lr2 = _pairs(p.position, p.kind, start, index, c.re_lap)
+    li, lj, ldx, lr2 = _pairs(p.position, p.kind, start, index, c.re_lap)
     lw = 2.0 * dim / (c.n0_lap * c.lam) * (c.re_lap / np.sqrt(lr2) - 1.0)
-    ok = pcol[li] >= 0
-    diag = np.bincount(pcol[li][ok], weights=lw[ok], minlength=pk.size)
-    both = ok & (pcol[lj] >= 0)
+    lok = pcol[li] >= 0
+    diag = np.bincount(pcol[li][lok], weights=lw[lok], minlength=pk.size)
+    both = lok & (pcol[lj] >= 0)
     L = sp.csr_matrix((lw[both], (pcol[li][both], pcol[lj][both])), shape=(pk.size, pk.size)) - sp.diags(diag)
-    oks = ok & (scol[lj] >= 0)
+    oks = lok & (scol[lj] >= 0)
     l_s = np.bincount(pcol[li][oks], weights=lw[oks] * p_s[scol[lj][oks]], minlength=pk.size)  # L's known part
     rho = p.density[pk]
     nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
@@ -167,11 +174,9 @@ def coupled_step(st: Stepper, p, dt: float, beta: float, adjoint: bool, gamma: f
 
     if stabilization == "linear-exact":  # L less its first-moment term: zero for any linear pressure
         # (S P)_k = c sum_j w_kj (P_j - P_k - r_kj . g_k), g_k the corrected gradient at k (fluid rows; walls keep L)
-        minv = gradient_correction(p.position, p.kind, surface, s_start, s_index, c.re_n, c.n0, 0.5)[rows]
-        blocks = [sp.diags(minv[:, d, e]) for d in range(dim) for e in range(dim)]
-        Gc = sp.bmat([[blocks[d * dim + e] for e in range(dim)] for d in range(dim)], format="csr") @ G
-        _, _, ldx, _ = _pairs(p.position, p.kind, start, index, c.re_lap)
-        okf = ok & (row_of[li] >= 0)
+        Gc = _block_diagonal(gradient_correction(p.position, p.kind, surface, s_start, s_index, c.re_n, c.n0,
+                                                 0.5)[rows]) @ G
+        okf = lok & (row_of[li] >= 0)
         fi, fj, fv = [], [], []
         for d in range(dim):
             mom = np.bincount(li[okf], weights=lw[okf] * ldx[okf, d], minlength=n)  # c sum_j w_kj r_kj,d
