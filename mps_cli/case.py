@@ -278,6 +278,7 @@ class SolverConfig:
     # (the same, not averaged: the textbook incremental pressure correction) | "none"
     viscous_pressure: str = "previous"
     viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
+    coupled_stabilization: float = 1.0  # viscous_pressure = "coupled": beta of the pressure stabilisation (coupled.py)
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
     # of the yield-stress law is taken from (rheology.py); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
@@ -362,7 +363,7 @@ PRESSURE_SOURCES = ("number_density", "mixed")
 VISCOSITY_AVERAGES = ("particle", "arithmetic", "harmonic")
 DENSITY_AVERAGES = ("pairwise", "particle")
 VISCOSITY_SCHEMES = ("explicit", "implicit")
-VISCOUS_PRESSURES = ("previous", "incremental", "none")  # viscous.py: smoothed / raw grad P^n, or none
+VISCOUS_PRESSURES = ("previous", "incremental", "none", "coupled")  # viscous.py: smoothed / raw grad P^n, none; coupled.py
 
 # default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
@@ -444,7 +445,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                 doc="viscous term: explicit (the paper's eq. 2) or backward Euler (viscous.py)"),
         "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES,
                                 doc="implicit: the last step's pressure gradient in the viscous solve, neighbour-"
-                                    "averaged (previous), raw (incremental), or none"),
+                                    "averaged (previous), raw (incremental), or none; or coupled: velocity and "
+                                    "pressure in one system (coupled.py; no bodies; a direct solve: small cases)"),
+        "coupled_stabilization": Key("float", 1.0, in_range(1e-3, 10.0),
+                                     doc="viscous_pressure = coupled: beta of the Rhie-Chow pressure stabilisation, "
+                                         "eps = beta / (rho (nu / l0^2 + 1 / dt)); 1: the split step's pressure "
+                                         "equation for an inviscid fluid (coupled.py)"),
         "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1),
                                  doc="implicit: relative residual of each velocity component's solve"),
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
@@ -817,14 +823,23 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     materials = [_resolve_water_level(ctx, m, blocks, dim) for m in materials]
 
     sv = dict(t["solver"])
-    if sv["relaxation"] is None:
-        sv["relaxation"] = DEFAULT_RELAXATION[sv["pressure_source"]]
+    if sv["relaxation"] is None:  # coupled: its continuity row is the mixed source's (coupled.py)
+        sv["relaxation"] = DEFAULT_RELAXATION["mixed" if sv["viscous_pressure"] == "coupled" else sv["pressure_source"]]
     yielding = [m.name for m in materials if m.rheology.yields]
     if sv["viscosity_scheme"] is None:
         sv["viscosity_scheme"] = "implicit" if yielding else "explicit"
     elif yielding and sv["viscosity_scheme"] == "explicit":
         ctx.fail("solver.viscosity_scheme", f"\"explicit\" cannot carry the effective viscosity of the yield-stress "
                  f"material {yielding[0]!r} (far beyond the explicit limit); allowed with a yield stress: \"implicit\"")
+    if sv["viscous_pressure"] == "coupled":
+        if sv["viscosity_scheme"] != "implicit":
+            ctx.fail("solver.viscous_pressure", "\"coupled\" needs solver.viscosity_scheme = \"implicit\"")
+        if sv["viscosity_average"] == "particle":
+            ctx.fail("solver.viscous_pressure", "\"coupled\" needs solver.viscosity_average = \"harmonic\" or "
+                     "\"arithmetic\"")
+        if raw.get("body"):
+            ctx.fail("solver.viscous_pressure", "\"coupled\" does not support [[body]] yet; allowed with bodies: "
+                     "\"previous\", \"incremental\", \"none\"")
     if sv["re_laplacian"] < sv["re_number_density"]:
         ctx.fail("solver.re_laplacian", "must be >= solver.re_number_density")
     # the dummy rows must complete the number density of the pressure rows

@@ -20,6 +20,9 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
                    granular: first the dilatancy source -E_oed gamma_dot tan psi per particle, last the
                    volume fraction phi (rheology.py)
 
+With solver.viscous_pressure = "coupled", 2-9 are one backward-Euler system for the velocity and the pressure at x^n,
+with the collision step after the move (coupled.py), and 10 follows.
+
 Without a Dirichlet row (a closed box full of fluid) the level of the pressure is fixed at a zero mean in 7
 (:func:`_zero_level`). Rigid bodies (bodies.py; only with [[body]] tables): before 2 their moving particles take
 the step's mean velocity, in 3 they move to their exact position at the step's end, after 9 they take the table's
@@ -39,6 +42,7 @@ from numba import njit, prange
 
 from . import bodies as bd
 from . import consolidation as cons
+from . import coupled as cp
 from . import operators as op
 from . import pressure as ppe
 from . import rheology as rheo
@@ -180,6 +184,9 @@ class Stepper:
                                                s.max_iterations, s.linear_solver, s.viscous_tolerance,
                                                coupled=rheo.granular_active(case))
                         if s.viscosity_scheme == "implicit" else None)
+        # 2-9 in one system when solver.viscous_pressure = "coupled" (coupled.py); else None
+        self.coupled = (cp.CoupledStep(self.c, self.viscous, s, self.gravity)
+                        if self.viscous is not None and s.viscous_pressure == "coupled" else None)
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
@@ -258,6 +265,8 @@ class Stepper:
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
             if self.rheology.granular:  # granular: p' and I of this viscosity, written with the snapshots
                 p.effective_pressure, p.flow_number = self.rheology.effective_pressure, self.rheology.number
+        if self.coupled is not None:  # 2-9: velocity and pressure from one system at x^n (coupled.py)
+            return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t)
         if self.viscous is None:
             acc = op.viscous_acceleration(
                 p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,
@@ -338,6 +347,22 @@ class Stepper:
             bodies.end_step(p)
             t = self._tick("bodies", t)
 
+        self._consolidate(p, dt, x_star, x_n, surface, start, index, t)
+        return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))
+
+    def _coupled_finish(self, p, dt, x_n, start, index, near_s, near_i, t) -> StepInfo:
+        """Steps 2-9 of a coupled step (coupled.py: velocity, position and pressure from one system at x^n), then
+        the consolidation as in :meth:`step`."""
+        t = self._tick("explicit", t)
+        u, x_new, pressure, n_n, surface = self.coupled.step(p, dt, start, index, near_s, near_i)
+        t = self._tick("solve", t)
+        p.velocity, p.position, p.pressure, p.number_density, p.free_surface = u, x_new, pressure, n_n, surface
+        self._consolidate(p, dt, x_new, x_n, surface, start, index, t)
+        speed = math.sqrt(float(np.einsum("id,id->i", u, u)[p.kind == op.FLUID].max(initial=0.0)))
+        return StepInfo(1, self.coupled.residual, speed, int(surface.sum()))
+
+    def _consolidate(self, p, dt, x_star, x_n, surface, start, index, t) -> None:
+        """10. Consolidation (liquefied and granular materials) and the granular volume fraction, after the move."""
         # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
         if self.consolidation is not None:
             drained = surface  # free surface; with a dilatant material also the particles past its gamma_c
@@ -353,4 +378,3 @@ class Stepper:
         if self.rheology is not None and self.rheology.granular:  # solid volume fraction (rheology.py)
             p.volume_fraction = self.rheology.volume_fraction(p.volume_fraction, p.pore_pressure, p.material, p.kind, dt)
             self._tick("consolidation", t)
-        return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))
