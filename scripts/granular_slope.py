@@ -6,6 +6,15 @@ percentile of the grains' mean speed over the last 1 s.
 
     mps run cases/granular_drained_slope.toml --out runs/slope
     python scripts/granular_slope.py runs/slope               # material from [postprocess], else the first
+    python scripts/granular_slope.py runs/slope --pressure    # and the pressures the friction law sees
+
+With ``--pressure``, per printed snapshot also: the mean pressure of the other material (the free water) in the
+lower half of the farthest quarter of the tank against rho_w |g| (top - y); the mean total pressure of the
+material's lower half over the back third of its initial length against the weight above it, rho_w |g| (top_w -
+top) + rho |g| (top - y); and the mean effective pressure p' (the friction law's, written with the snapshots)
+there against the buoyant weight (rho - rho_w) |g| (top - y) (tops: the 99th percentile of the particles' heights
+plus l0 / 2). p' is the small difference of two pressures: a relative error e of the total pressure is
+e P / p' of p', some three times e for the lower half of the drained block.
 """
 
 from __future__ import annotations
@@ -46,11 +55,45 @@ def read(run_dir: Path, material: str | None):
         return float(f.attrs["spacing"]), times, pos
 
 
+def pressure_ratios(run_dir: Path, material: str | None):
+    """Per snapshot (time s, free water, the material's total pressure, its p'): the ratios of ``--pressure``
+    (module docstring); the water is the first other material."""
+    with h5py.File(run_dir / "particles.h5", "r", locking=False) as f:
+        names = [n.decode() if isinstance(n, bytes) else n for n in f["particles"].attrs["material_names"]]
+        k = names.index(material) if material else 0
+        kind, mat = f["particles/kind"][()], f["particles/material"][()]
+        sand, water = (kind == 0) & (mat == k), (kind == 0) & (mat != k)
+        l0, g = float(f.attrs["spacing"]), 9.81
+        snaps = sorted(f["snapshots"])
+        x0 = f["snapshots"][snaps[0]]["position"][()]
+        back = sand & (x0[:, 0] < x0[sand, 0].min() + (x0[sand, 0].max() - x0[sand, 0].min()) / 3.0)
+        far = water & (x0[:, 0] > x0[:, 0].max() - 0.25 * (x0[:, 0].max() - x0[:, 0].min()))
+        from mps_cli.case import load_case
+        case = load_case(run_dir / "case.toml")
+        rho = {m.name: m.density for m in case.materials}
+        rho_s, rho_w = rho[names[k]], rho[names[int(mat[water][0])]] if water.any() else 0.0
+        out = []
+        for s in snaps:
+            snap = f["snapshots"][s]
+            pos, pr, pe = snap["position"][()], snap["pressure"][()], snap["effective_pressure"][()]
+            top_w = float(np.percentile(pos[water, 1], 99)) + 0.5 * l0 if water.any() else 0.0
+            top = float(np.percentile(pos[back, 1], 99)) + 0.5 * l0
+            low = back & (pos[:, 1] < 0.5 * top)
+            fl = far & (pos[:, 1] < 0.5 * top_w)
+            rw = float(pr[fl].mean() / (rho_w * g * (top_w - pos[fl, 1])).mean()) if fl.any() else float("nan")
+            total = (rho_w * g * max(top_w - top, 0.0) + rho_s * g * (top - pos[low, 1])).mean()
+            buoyant = ((rho_s - rho_w) * g * (top - pos[low, 1])).mean()
+            out.append((float(snap.attrs["time"]), rw, float(pr[low].mean() / total), float(pe[low].mean() / buoyant)))
+        return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("--material", default=None, help="default: [postprocess] material of the run's case, else the first")
     ap.add_argument("--every", type=float, default=0.5, help="print every this many seconds (default 0.5)")
+    ap.add_argument("--pressure", action="store_true",
+                    help="also the free water's, the material's total and its effective pressure (module docstring)")
     a = ap.parse_args(argv)
     material = a.material
     if material is None:
@@ -60,8 +103,10 @@ def main(argv=None) -> int:
     h0 = float(pos[0][:, 1].max() + 0.5 * l0)
     v99 = p99_mean_speed(times, pos)
     print(f"material {material!r}, l0 = {l0:g} m, initial height {h0:.3f} m")
-    print("| t (s) | face slope (deg) | steepest local (deg) | p99 mean speed over the last 1 s (mm/s) |")
-    print("|---|---|---|---|")
+    ratios = pressure_ratios(a.run_dir, material) if a.pressure else None
+    extra = (" water P / rho_w g (top_w - y) | total P / weight above | p' / buoyant weight |" if a.pressure else "")
+    print("| t (s) | face slope (deg) | steepest local (deg) | p99 mean speed over the last 1 s (mm/s) |" + extra)
+    print("|---|---|---|---|" + ("---|---|---|" if a.pressure else ""))
     last = -1e9
     for i, t in enumerate(times):
         if t - last < a.every - 1e-9 and i != len(times) - 1:
@@ -69,7 +114,10 @@ def main(argv=None) -> int:
         last = t
         x, y = pos[i][:, 0], pos[i][:, 1]
         speed = "" if np.isnan(v99[i]) else f"{1e3 * v99[i]:.2f}"
-        print(f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |")
+        row = f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |"
+        if ratios is not None:
+            row += " {:.2f} | {:.2f} | {:.2f} |".format(*ratios[i][1:])
+        print(row)
     return 0
 
 

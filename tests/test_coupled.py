@@ -169,3 +169,25 @@ def test_the_coupled_step_refuses_bodies():
     raw["solver"].update({"viscosity_scheme": "implicit", "viscous_pressure": "coupled"})
     with pytest.raises(CaseError, match="does not support"):
         parse_case(raw, "spheric_test6.toml")
+
+
+def test_the_drained_slope_runs_with_the_coupled_step_and_its_pressures_are_read(tmp_path):
+    """A smoke run of cases/granular_drained_slope.toml through the coupled step (coarse, l0 = 0.025 m, 0.05 s)
+    and scripts/granular_slope.py --pressure on it (docs/limitations.md, "Granular deposits creep"): the granular
+    rows, the two materials and the diagnostic's columns. At rest after a few steps the free water's pressure is
+    hydrostatic within 25% (the snapshot is early and coarse: a smoke bound, not the validation)."""
+    import subprocess
+    import sys
+
+    run = tmp_path / "slope"
+    subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(CASES / "granular_drained_slope.toml"),
+                    "--set", "particles.spacing=0.025", "--set", "solver.viscous_pressure=\"coupled\"",
+                    "--set", "time.output_interval=0.025", "--end-time", "0.05", "--out", str(run), "-q"],
+                   check=True, timeout=600)
+    out = subprocess.run([sys.executable, str(CASES.parent / "scripts" / "granular_slope.py"), str(run),
+                          "--pressure", "--every", "0.025"], check=True, capture_output=True, text=True,
+                         timeout=600).stdout
+    assert "p' / buoyant weight" in out
+    last = [c.strip() for c in out.strip().splitlines()[-1].split("|")[1:-1]]
+    assert float(last[0]) == pytest.approx(0.05)
+    assert abs(float(last[4]) - 1.0) < 0.25
