@@ -445,8 +445,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                 doc="viscous term: explicit (the paper's eq. 2) or backward Euler (viscous.py)"),
         "viscous_pressure": Key("choice", "previous", choices=VISCOUS_PRESSURES,
                                 doc="implicit: the last step's pressure gradient in the viscous solve, neighbour-"
-                                    "averaged (previous), raw (incremental), or none; or coupled: velocity and "
-                                    "pressure in one system (coupled.py; no bodies; a direct solve: small cases)"),
+                                    "averaged (previous), raw (incremental), or none; or coupled (experimental): "
+                                    "velocity and pressure in one system (coupled.py; no bodies; a direct solve: "
+                                    "small cases; docs/limitations.md)"),
         "coupled_stabilization": Key("float", 1.0, in_range(1e-3, 10.0),
                                      doc="viscous_pressure = coupled: beta of the Rhie-Chow pressure stabilisation, "
                                          "eps = beta / (rho (nu / l0^2 + 1 / dt)); 1: the split step's pressure "

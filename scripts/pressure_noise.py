@@ -63,8 +63,8 @@ def per_step(case, k, a, rho_g) -> np.ndarray:
     sim = Simulation(case, p)
     step, dev = sim.stepper.step, []
 
-    def recorded(parts, dt):
-        info = step(parts, dt)
+    def recorded(parts, dt, *times):
+        info = step(parts, dt, *times)
         if sim.t + dt >= a.start:
             w = window_deviation(parts.position, parts.pressure, fluid, a.x, a.below, rho_g, case.spacing)
             if w is not None:
