@@ -423,9 +423,10 @@ def test_spheric_test6_drag_at_d_over_8(spheric_d8):
     assert r["mare_cd_v_smoothed"] <= 0.25
 
 
-@pytest.mark.xfail(strict=True, reason="at D/8 the low-passed total drag carries the pressure noise (std of c_D,p "
-                   "2.1-3.6): its mean |error| over t U/D in [1, 8] is 30.5% with the pressure solved to the case's 1e-6 "
-                   "and 39% solved to 1e-10, whatever the AMG hierarchy (docs/validation/spheric-test6.md)")
+@pytest.mark.xfail(strict=False, reason="at D/8 the low-passed total drag carries the pressure noise (std of c_D,p "
+                   "2.1-3.6): its mean |error| over t U/D in [1, 8] is at the bound, 30.5% or 29.4% with the pressure "
+                   "solved to the case's 1e-6 (the same code and packages on two VMs' CPUs: the noise's realisation "
+                   "follows the floating-point path), and 39% solved to 1e-10 (docs/validation/spheric-test6.md)")
 def test_spheric_test6_total_drag_error_at_d_over_8(spheric_d8):
     """The mean |relative error| of the low-passed total c_D over t U/D in [1, 8] at D/8 within 30%.
 
