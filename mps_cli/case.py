@@ -282,9 +282,6 @@ class SolverConfig:
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
     # of the yield-stress law is taken from (rheology.py); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
-    # yield-stress and granular materials: time constant (s) of the Lagrangian low-pass filter of the pressure that
-    # the strength (Mohr-Coulomb, friction) is made from (rheology.py); 0: the last step's pressure
-    pressure_filter: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -460,9 +457,6 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
                                  doc="yield-stress and granular materials: time constant of the low-pass filter of the "
                                      "velocity whose shear rate the yield or friction law uses (0: off)"),
-        "pressure_filter": Key("float", 0.0, non_negative, unit="s",
-                               doc="yield-stress and granular materials: time constant of the low-pass filter of the "
-                                   "pressure whose strength (Mohr-Coulomb, friction) the law uses (0: off)"),
     },
     "output": {
         "vtu": Key("bool", True, doc="write a VTU file per snapshot and a PVD series (ParaView); false: HDF5 only "

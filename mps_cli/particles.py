@@ -43,10 +43,6 @@ class Particles:
     # yield-stress materials with solver.shear_rate_filter > 0 only, else None: the low-pass filtered velocity
     # (N, dim) m/s that the shear rate is taken from (rheology.filter_velocity)
     filtered_velocity: np.ndarray | None = None
-    # yield-stress or granular materials with solver.pressure_filter > 0 only, else None: the low-pass filtered
-    # pressure (N,) Pa that the strength is made from (rheology.filter_velocity's filter; None until the first
-    # step's pressure exists)
-    filtered_pressure: np.ndarray | None = None
     # granular materials only (rheology.py, "Granular sand"), else None: the solid volume fraction phi (N,) (state),
     # and, from the last viscosity update, the effective pressure p' (N,) Pa and the flow number I or J (N,)
     volume_fraction: np.ndarray | None = None

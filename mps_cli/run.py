@@ -372,8 +372,6 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no filtered_velocity for solver.shear_rate_filter; "
                                     "cannot resume")
         p.filtered_velocity = np.ascontiguousarray(arr["filtered_velocity"], dtype=np.float64)
-    if "filtered_pressure" in arr:  # solver.pressure_filter > 0: the filtered pressure is state (absent at t = 0:
-        p.filtered_pressure = np.ascontiguousarray(arr["filtered_pressure"], dtype=np.float64)  # the first step's)
     return p
 
 

@@ -259,13 +259,9 @@ class Stepper:
             if p.filtered_velocity is not None:  # solver.shear_rate_filter: from the filtered velocity (rheology.py)
                 p.filtered_velocity = rheo.filter_velocity(p.filtered_velocity, p.velocity, dt, s.shear_rate_filter)
                 u_rate = p.filtered_velocity
-            p_strength = p.pressure
-            if s.pressure_filter > 0 and p.filtered_pressure is not None:  # solver.pressure_filter (rheology.py)
-                p.filtered_pressure = rheo.filter_velocity(p.filtered_pressure, p.pressure, dt, s.pressure_filter)
-                p_strength = p.filtered_pressure
             p.viscosity = self.rheology.viscosity(p.position, u_rate, p.kind, p.material, p.viscosity, near_s, near_i,
                                                   start, index, p.pore_pressure, p.effective_stress0, p.shear_strain,
-                                                  p_strength, p.volume_fraction, p.free_surface)
+                                                  p.pressure, p.volume_fraction, p.free_surface)
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
             if self.rheology.granular:  # granular: p' and I of this viscosity, written with the snapshots
                 p.effective_pressure, p.flow_number = self.rheology.effective_pressure, self.rheology.number
@@ -366,10 +362,7 @@ class Stepper:
         return StepInfo(1, self.coupled.residual, speed, int(surface.sum()))
 
     def _consolidate(self, p, dt, x_star, x_n, surface, start, index, t) -> None:
-        """10. Consolidation (liquefied and granular materials) and the granular volume fraction, after the move;
-        and the filtered pressure of the strength starts from the first step's pressure (solver.pressure_filter)."""
-        if self.rheology is not None and self.case.solver.pressure_filter > 0 and p.filtered_pressure is None:
-            p.filtered_pressure = p.pressure.copy()
+        """10. Consolidation (liquefied and granular materials) and the granular volume fraction, after the move."""
         # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
         if self.consolidation is not None:
             drained = surface  # free surface; with a dilatant material also the particles past its gamma_c

@@ -25,8 +25,6 @@ Layout (documented in docs/user-guide/outputs.md; fields may be added, never ren
                                        critical_shear_strain); same condition as effective_viscosity
         filtered_velocity (N, dim)     m/s, the low-pass filtered velocity of the shear rate
                                        (solver.shear_rate_filter > 0 with a yield-stress material only)
-        filtered_pressure (N,)         Pa, the low-pass filtered pressure of the strength
-                                       (solver.pressure_filter > 0 with a yield-stress material, from step 1)
         volume_fraction   (N,)         solid volume fraction phi      } only when a material is granular
         effective_pressure (N,) Pa     p' of the mu(I) law            } (rheology.py); 0 outside the
         flow_number       (N,)         inertial number I or viscous   } granular materials
@@ -146,8 +144,6 @@ class HDF5Writer:
                 g.create_dataset("shear_strain", data=particles.shear_strain, **self.opts)
             if particles.filtered_velocity is not None:  # solver.shear_rate_filter > 0 (rheology.py)
                 g.create_dataset("filtered_velocity", data=particles.filtered_velocity, **self.opts)
-            if particles.filtered_pressure is not None:  # solver.pressure_filter > 0 (rheology.py)
-                g.create_dataset("filtered_pressure", data=particles.filtered_pressure, **self.opts)
             for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
                 if getattr(particles, k) is not None:
                     g.create_dataset(k, data=getattr(particles, k), **self.opts)
