@@ -182,7 +182,10 @@ class CoupledStep:
         near_surface = np.zeros(n, dtype=np.bool_)
         near_surface[i_s[surface[j_s]]] = True
         excess = np.where(near_surface[pk], np.maximum(excess, 0.0), excess)
-        b = np.concatenate([rhs, s.relaxation * excess / (c.n0 * dt)])
+        # divided by 1 + nu dt / l0^2: the pressure this correction asks for is that of an inviscid fluid's, not
+        # rho nu times its rate (a granular viscosity grows with that pressure: a feedback that blew up flows)
+        relax = s.relaxation / (1.0 + nu * dt / c.l0 ** 2)
+        b = np.concatenate([rhs, relax * excess / (c.n0 * dt)])
         x, self.residual = direct_solve(K, b)
 
         u = known.copy()  # walls keep theirs
