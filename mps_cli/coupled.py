@@ -27,8 +27,11 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
   (nu_k = 0 on walls) with beta = ``solver.coupled_stabilization`` (default 1): l0^2 / (rho nu) where the
   viscosity dominates (the Stokes scaling of the pressure), dt / rho for an inviscid fluid, where at beta = 1 the
   continuity row is exactly the split step's pressure equation (D u* - dt/rho L P = 0);
-* the number-density term gamma (n - n0) / (n0 dt) (gamma = ``solver.relaxation``, default 0.01, the mixed
-  source's weight; Tanaka & Masunaga 2010) keeps the particle volume. Within re_n of a free-surface particle it
+* the number-density term gamma_k (n - n0) / (n0 dt) keeps the particle volume, gamma_k = gamma / (1 + nu_k dt /
+  l0^2) with gamma = ``solver.relaxation`` (default 0.01, the mixed source's weight; Tanaka & Masunaga 2010): the
+  pressure the correction asks for is then an inviscid fluid's, not rho nu times its rate. Undivided, a granular
+  viscosity, which grows with the pressure, and the pressure fed each other (the dry collapse: 3.3 to 12 kPa
+  within 0.03 s at n / n0 = 1.003, the viscosity 60 to 350 m^2/s, then a blow-up). Within re_n of a free-surface particle it
   undoes a compression only: there the truncated neighbourhood reads as an expansion (some -0.08 1/s on a layer
   at rest), which at nu = 50 m^2/s would be some 6 kPa of viscous stress. Deeper, both signs (with the
   compression part alone everywhere, the bottom pressure of still water swings 0.2-1.9 times rho g h from one
