@@ -10,7 +10,7 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
 (fluid and wall particles off the free surface, P = 0 on it), with the operators at x^n:
 
     rho_i u_i - dt [viscous term of viscous.py]_i + dt <grad P>_i = rho_i (u_i^n + dt g)          (momentum)
-    <div u>_k - eps_k (<lap P>_k - <div grad P>_k) = gamma max(n_k - n0, 0) / (n0 dt)            (continuity)
+    <div u>_k - eps_k (<lap P>_k - <div grad P>_k) = gamma_k (n_k - n0) / (n0 dt)                 (continuity)
 
 * the viscous term is the implicit viscous step's own matrix, rows scaled by rho_i (viscous.py: the Laplacian
   pair form, or for granular pairs the central one, with the case's pair viscosity);
@@ -31,8 +31,8 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
   l0^2) with gamma = ``solver.relaxation`` (default 0.01, the mixed source's weight; Tanaka & Masunaga 2010): the
   pressure the correction asks for is then an inviscid fluid's, not rho nu times its rate. Undivided, a granular
   viscosity, which grows with the pressure, and the pressure fed each other (the dry collapse: 3.3 to 12 kPa
-  within 0.03 s at n / n0 = 1.003, the viscosity 60 to 350 m^2/s, then a blow-up). Within re_n of a free-surface particle it
-  undoes a compression only: there the truncated neighbourhood reads as an expansion (some -0.08 1/s on a layer
+  within 0.03 s at n / n0 = 1.003, the viscosity 60 to 350 m^2/s, then a blow-up). Within re_n of a free-surface
+  particle it undoes a compression only: there the truncated neighbourhood reads as an expansion (some -0.08 1/s on a layer
   at rest), which at nu = 50 m^2/s would be some 6 kPa of viscous stress. Deeper, both signs (with the
   compression part alone everywhere, the bottom pressure of still water swings 0.2-1.9 times rho g h from one
   snapshot to the next, tests/test_coupled.py's tank; with both signs 0.93-1.00);
@@ -56,7 +56,6 @@ from . import operators as op
 from . import pressure as ppe
 from .operators import DUMMY, FLUID
 
-DEFAULT_STABILIZATION = 1.0  # beta (solver.coupled_stabilization): the split step's pressure equation when inviscid
 # smallest eigenvalue kept in the corrective matrix: the free surface's one-sided neighbourhoods have about half
 # of a full lattice's second moment across the surface; 0.2 bounds the inverse of a near-empty one (the value of
 # scripts/coupled_layer.py --correct-surface)
