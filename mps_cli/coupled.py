@@ -72,12 +72,12 @@ def pairs(pos, kind, start, index, re):
     return i[keep], j[keep], dx[keep], r2[keep]
 
 
-def gradient_matrix(pos, kind, start, index, re, n0, row_of, pcol, m, n_p, minv=None):
+def gradient_matrix(near, re, n0, row_of, pcol, m, n_p, minv=None):
     """G (m dim x n_p), 1/m: (G P)[r dim + d] = <grad P>_i, component d, of the unknown particle i (row_of[i] = r)
-    from the pressure unknowns (pcol >= 0; other partners at P = 0); `minv` (m, dim, dim): the corrective matrix
-    of each row, applied if given."""
-    dim = pos.shape[1]
-    i, j, dx, r2 = pairs(pos, kind, start, index, re)
+    from the pressure unknowns (pcol >= 0; other partners at P = 0), over the pairs `near` (:func:`pairs` at re);
+    `minv` (m, dim, dim): the corrective matrix of each row, applied if given."""
+    i, j, dx, r2 = near
+    dim = dx.shape[1]
     cf = dim / n0 * (re / np.sqrt(r2) - 1.0) / r2
     ri, cj, vals = [], [], []
     for other, sign in ((j, 1.0), (i, -1.0)):  # + P_j, - P_i
@@ -92,11 +92,11 @@ def gradient_matrix(pos, kind, start, index, re, n0, row_of, pcol, m, n_p, minv=
     return G.tocsr()
 
 
-def divergence_matrix(pos, kind, start, index, re, n0, row_of, pcol, m, n_p):
-    """D (n_p x m dim), 1/m: (D u)[pcol[k]] = <div u>_k of the pressure particle k; particles that are not velocity
-    unknowns (walls) are at rest."""
-    dim = pos.shape[1]
-    i, j, dx, r2 = pairs(pos, kind, start, index, re)
+def divergence_matrix(near, re, n0, row_of, pcol, m, n_p):
+    """D (n_p x m dim), 1/m: (D u)[pcol[k]] = <div u>_k of the pressure particle k over the pairs `near`
+    (:func:`pairs` at re); particles that are not velocity unknowns (walls) are at rest."""
+    i, j, dx, r2 = near
+    dim = dx.shape[1]
     cf = dim / n0 * (re / np.sqrt(r2) - 1.0) / r2
     ri, cj, vals = [], [], []
     for other, sign in ((j, 1.0), (i, -1.0)):  # + u_j, - u_k
@@ -108,11 +108,11 @@ def divergence_matrix(pos, kind, start, index, re, n0, row_of, pcol, m, n_p):
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(ri), np.concatenate(cj))), shape=(n_p, m * dim))
 
 
-def laplacian_matrix(pos, kind, start, index, re, n0_lap, lam, pcol, n_p):
+def laplacian_matrix(lap, re, n0_lap, lam, pcol, n_p):
     """L (n_p x n_p), 1/m^2: (L P)[pcol[k]] = (2d / (n0 lambda)) sum_j (P_j - P_k) w_kj (Koshizuka & Oka 1996,
-    eq. 12), P_j = 0 off the unknowns (the free surface)."""
-    dim = pos.shape[1]
-    i, j, _, r2 = pairs(pos, kind, start, index, re)
+    eq. 12) over the pairs `lap` (:func:`pairs` at re), P_j = 0 off the unknowns (the free surface)."""
+    i, j, dx, r2 = lap
+    dim = dx.shape[1]
     w = 2.0 * dim / (n0_lap * lam) * (re / np.sqrt(r2) - 1.0)
     ok = pcol[i] >= 0
     diag = np.bincount(pcol[i][ok], weights=w[ok], minlength=n_p)
@@ -170,9 +170,11 @@ class CoupledStep:
 
         minv = op.gradient_correction(p.position, p.kind, np.zeros(n, dtype=np.bool_), near_s, near_i, c.re_n, c.n0,
                                       SURFACE_MIN_EIGEN)[rows]  # every row, the free surface's included
-        G = gradient_matrix(p.position, p.kind, near_s, near_i, c.re_n, c.n0, row_of, pcol, m, pk.size, minv)
-        D = divergence_matrix(p.position, p.kind, near_s, near_i, c.re_n, c.n0, row_of, pcol, m, pk.size)
-        L = laplacian_matrix(p.position, p.kind, start, index, c.re_lap, c.n0_lap, c.lam, pcol, pk.size)
+        near = pairs(p.position, p.kind, near_s, near_i, c.re_n)  # once for G, D and the surface's neighbours
+        G = gradient_matrix(near, c.re_n, c.n0, row_of, pcol, m, pk.size, minv)
+        D = divergence_matrix(near, c.re_n, c.n0, row_of, pcol, m, pk.size)
+        L = laplacian_matrix(pairs(p.position, p.kind, start, index, c.re_lap), c.re_lap, c.n0_lap, c.lam, pcol,
+                             pk.size)
         nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
         eps = self.beta / (p.density[pk] * (nu / c.l0 ** 2 + 1.0 / dt))
         stab = sp.diags(eps) @ (L - D @ G)  # Rhie-Chow: the part of L that D G does not hold
@@ -180,7 +182,7 @@ class CoupledStep:
         # the number-density term: both signs where the neighbourhood is whole (no free-surface particle within
         # re_n), only a compression where it may be truncated by the surface
         excess = nd[pk] - c.n0
-        i_s, j_s, _, _ = pairs(p.position, p.kind, near_s, near_i, c.re_n)
+        i_s, j_s = near[0], near[1]
         near_surface = np.zeros(n, dtype=np.bool_)
         near_surface[i_s[surface[j_s]]] = True
         excess = np.where(near_surface[pk], np.maximum(excess, 0.0), excess)

@@ -35,9 +35,10 @@ def test_the_gradient_divergence_and_stabilisation_are_exact_for_linear_fields_o
     start, index, s_start, s_index, _ = neighbor_lists(pos, re_lap, re)
     row_of = np.arange(n, dtype=np.int64)
     pcol = np.arange(n, dtype=np.int64)
-    G = cp.gradient_matrix(pos, kind, s_start, s_index, re, n0, row_of, pcol, n, n)
-    D = cp.divergence_matrix(pos, kind, s_start, s_index, re, n0, row_of, pcol, n, n)
-    L = cp.laplacian_matrix(pos, kind, start, index, re_lap, n0_lap, lam, pcol, n)
+    near = cp.pairs(pos, kind, s_start, s_index, re)
+    G = cp.gradient_matrix(near, re, n0, row_of, pcol, n, n)
+    D = cp.divergence_matrix(near, re, n0, row_of, pcol, n, n)
+    L = cp.laplacian_matrix(cp.pairs(pos, kind, start, index, re_lap), re_lap, n0_lap, lam, pcol, n)
     inner = np.all((pos > 5.5 * l0) & (pos < pos.max() - 5.5 * l0), axis=1)
     P = 3.0 * pos[:, 0] - 2.0 * pos[:, 1]
     grad = (G @ P).reshape(n, 2)
@@ -64,7 +65,7 @@ def test_the_corrected_gradient_is_exact_for_a_linear_pressure_under_the_free_su
     minv = gradient_correction(pos, kind, np.zeros(n, dtype=np.bool_), s_start, s_index, re, n0,
                                cp.SURFACE_MIN_EIGEN)
     ar = np.arange(n, dtype=np.int64)
-    G = cp.gradient_matrix(pos, kind, s_start, s_index, re, n0, ar, ar, n, n, minv)
+    G = cp.gradient_matrix(cp.pairs(pos, kind, s_start, s_index, re), re, n0, ar, ar, n, n, minv)
     top = (pos[:, 1] > pos[:, 1].max() - 1.5 * l0) & (pos[:, 0] > 3.5 * l0) & (pos[:, 0] < pos[:, 0].max() - 3.5 * l0)
     grad = (G @ (1000.0 * 9.81 * (pos[:, 1].max() - pos[:, 1]))).reshape(n, 2)
     assert top.sum() >= 8
