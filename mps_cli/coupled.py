@@ -176,7 +176,11 @@ class CoupledStep:
         L = laplacian_matrix(pairs(p.position, p.kind, start, index, c.re_lap), c.re_lap, c.n0_lap, c.lam, pcol,
                              pk.size)
         nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
-        eps = self.beta / (p.density[pk] * (nu / c.l0 ** 2 + 1.0 / dt))
+        # eps_k = beta dt / a_k, a_k the momentum matrix's diagonal at particle k (the mean over its components;
+        # rho_k on walls, which are not velocity unknowns): the Rhie-Chow coefficient of the momentum operator itself
+        a_diag = A.diagonal().reshape(m, dim).mean(axis=1)
+        a_k = np.where(row_of[pk] >= 0, a_diag[np.maximum(row_of[pk], 0)], p.density[pk])
+        eps = self.beta * dt / a_k
         stab = sp.diags(eps) @ (L - D @ G)  # Rhie-Chow: the part of L that D G does not hold
         K = sp.bmat([[A, dt * G], [D, -stab]], format="csc")
         # the number-density term: both signs where the neighbourhood is whole (no free-surface particle within
