@@ -23,10 +23,14 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
 * pressure stabilisation in the form of Rhie & Chow (1983): collocated velocity and pressure with a difference
   gradient admit a pressure that alternates row by row, which <grad P> does not see. The continuity row carries
   eps (L - D G) P: the MPS Laplacian L at re_lap less the product of the divergence and the gradient, which
-  cancels for a smooth pressure and not for the alternating one. eps = beta / (rho_k (nu_k / l0^2 + 1 / dt))
-  (nu_k = 0 on walls) with beta = ``solver.coupled_stabilization`` (default 1): l0^2 / (rho nu) where the
-  viscosity dominates (the Stokes scaling of the pressure), dt / rho for an inviscid fluid, where at beta = 1 the
-  continuity row is exactly the split step's pressure equation (D u* - dt/rho L P = 0);
+  cancels for a smooth pressure and not for the alternating one. eps_k = beta dt / a_k, a_k the momentum
+  matrix's diagonal at k (the mean over its components; rho_k on walls), beta = ``solver.coupled_stabilization``
+  (default 1): the Rhie-Chow coefficient of the momentum operator itself. For an inviscid fluid a_k = rho_k, and
+  at beta = 1 the continuity row is exactly the split step's pressure equation (D u* - dt/rho L P = 0). An
+  earlier eps = beta / (rho (nu / l0^2 + 1 / dt)) read the diagonal as rho (1 + nu dt / l0^2), where it is about
+  rho (1 + 3 nu dt / l0^2) (the granular pairs of the a = 2 dry collapse): the part of -eps D G that D A^-1 dt G
+  does not cancel then took over near close pairs (0.6 l0), drove +-150 kPa and blew that collapse up at 0.30 s
+  (l0 = 0.01 m);
 * the number-density term gamma_k (n - n0) / (n0 dt) keeps the particle volume, gamma_k = gamma / (1 + nu_k dt /
   l0^2) with gamma = ``solver.relaxation`` (default 0.01, the mixed source's weight; Tanaka & Masunaga 2010): the
   pressure the correction asks for is then an inviscid fluid's, not rho nu times its rate. Undivided, a granular

@@ -199,7 +199,7 @@ def test_the_dry_collapse_deposit_stops_with_the_coupled_step():
     0.01 m, to 3 s) through the coupled step: the deposit stops by the project's measure (the 99th percentile of
     the grains' mean speed over [t, t + 1 s] below 1 mm/s and the front within 2 mm; scripts/granular_collapse.py)
     with its run-out inside the published envelope 1.2 a - 2.3 a and the top surviving within one spacing (the
-    issue's figures, tests/data/granular_collapse.md). Measured: stopped from 0.89 s, 0.06 mm/s over the last
+    issue's figures, tests/data/granular_collapse.md). Measured: stopped from 0.90 s, 0.06 mm/s over the last
     second, r = 1.90 a. The split step at the same spacing creeps at 2.5 mm/s and does not stop (docs/limitations.md,
     "Granular deposits creep")."""
     import importlib.util
@@ -214,3 +214,30 @@ def test_the_dry_collapse_deposit_stops_with_the_coupled_step():
     assert m["p99_mean_speed_last"] < 1e-3
     assert 1.2 * 0.5 <= m["runout"] <= 2.3 * 0.5
     assert abs(m["H_inf"] - m["H0"]) <= m["l0"]
+
+
+def test_the_coupled_step_runs_through_the_fast_phase_of_a_tall_collapse():
+    """The dry a = 2 glass-bead collapse (coarse: L0 = 20 l0 at l0 = 0.01 m, H0 = 0.4 m) through the coupled step to
+    0.36 s, the fastest phase (grains at 1-2 m/s, close pairs at 0.6 l0): no particle may move faster than twice
+    the free-fall speed from H0, sqrt(2 g H0) = 2.8 m/s. With the Rhie-Chow coefficient read from rho (1 + nu dt /
+    l0^2) instead of the momentum matrix's diagonal it blew up at 0.30 s (+-150 kPa beside close pairs, speeds to
+    84 m/s; coupled.py). Measured: the fastest particle at 2.2 m/s."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("granular_collapse", CASES.parent / "scripts" / "granular_collapse.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    case = mod.make_case(2.0, cells=20, l0=0.01, end_time=0.36, overrides=["solver.viscous_pressure=\"coupled\""])
+    p = build_particles(case)
+    grains = p.kind == FLUID
+    h0 = float(p.position[grains, 1].max() + 0.005)
+    fastest = [0.0]
+
+    def on_step(sim):
+        fastest[0] = max(fastest[0], float(np.sqrt((p.velocity[grains] ** 2).sum(axis=1)).max()))
+
+    sim = Simulation(case, p)
+    sim.on_step = on_step
+    sim.run()
+    print(f"\ncoupled, dry a = 2 at l0 = 0.01 m, to 0.36 s: fastest particle {fastest[0]:.2f} m/s")
+    assert fastest[0] < 2.0 * np.sqrt(2.0 * 9.81 * h0)
