@@ -194,26 +194,32 @@ def test_the_drained_slope_runs_with_the_coupled_step_and_its_pressures_are_read
     assert abs(float(last[4]) - 1.0) < 0.25
 
 
-def test_the_dry_collapse_deposit_stops_with_the_coupled_step():
+def test_the_dry_collapse_deposit_stops_in_the_published_time_with_the_coupled_step():
     """The dry a = 0.5 glass-bead collapse (cases/granular_collapse.toml's mu(I) beads, coarse: L0 = 20 l0 at l0 =
-    0.01 m, to 3 s) through the coupled step: the deposit stops by the project's measure (the 99th percentile of
-    the grains' mean speed over [t, t + 1 s] below 1 mm/s and the front within 2 mm; scripts/granular_collapse.py)
-    with its run-out inside the published envelope 1.2 a - 2.3 a and the top surviving within one spacing (the
-    issue's figures, tests/data/granular_collapse.md). Measured: stopped from 0.90 s, 0.06 mm/s over the last
-    second, r = 1.90 a. The split step at the same spacing creeps at 2.5 mm/s and does not stop (docs/limitations.md,
-    "Granular deposits creep")."""
+    0.01 m, to 2 s) through the coupled step, without the shear-rate filter (its lag slows the collapse: with
+    T_f = 0.03 s the deposit stops from 0.90 s): the issue's figures (tests/data/granular_collapse.md) for the
+    run-out (1.2 a - 2.3 a), the surviving top (H0 within one spacing), the steepest slope (the repose angle
+    atan(mu_s) + 2 deg) and the stop (the 99th percentile of the grains' mean speed over [t, t + 1 s] below 1 mm/s
+    and the front within 2 mm, scripts/granular_collapse.py) within 2.5-5 sqrt(H0/g) ("flow stops after about 3
+    sqrt(H0/g)", Lube et al. 2005). Measured: stopped from 0.50 s (snapshots every 0.05 s; 0.58 mm/s over 0.5-1.5
+    s, 3.6 over 0.45-1.45), 4.95 sqrt(H0/g), r = 1.80 a, H_inf = 0.995 H0, steepest 21.8 deg. The split step creeps
+    at 2.5 mm/s at this spacing and does not stop (docs/limitations.md, "Granular deposits creep")."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("granular_collapse", CASES.parent / "scripts" / "granular_collapse.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    m = mod.measure(0.5, cells=20, l0=0.01, overrides=["solver.viscous_pressure=\"coupled\""], end_time=3.0)
-    print(f"\ncoupled, dry a = 0.5 at l0 = 0.01 m: stopped at {m['t_stop']} s, p99 mean speed last 1 s "
-          f"{1e3 * m['p99_mean_speed_last']:.3f} mm/s, r/a {m['runout_over_a']:.2f}, H_inf/H0 {m['H_inf'] / m['H0']:.3f}")
+    m = mod.measure(0.5, cells=20, l0=0.01, end_time=2.0,
+                    overrides=["solver.viscous_pressure=\"coupled\"", "solver.shear_rate_filter=0"])
+    print(f"\ncoupled, dry a = 0.5 at l0 = 0.01 m: stopped at {m['t_stop']} s ({m['t_stop_over_t_ref']} sqrt(H0/g)), "
+          f"p99 mean speed last 1 s {1e3 * m['p99_mean_speed_last']:.3f} mm/s, r/a {m['runout_over_a']:.2f}, "
+          f"H_inf/H0 {m['H_inf'] / m['H0']:.3f}, steepest {m['max_slope_deg']:.1f} deg")
     assert m["t_stop"] is not None
+    assert 2.5 <= m["t_stop_over_t_ref"] <= 5.0
     assert m["p99_mean_speed_last"] < 1e-3
     assert 1.2 * 0.5 <= m["runout"] <= 2.3 * 0.5
     assert abs(m["H_inf"] - m["H0"]) <= m["l0"]
+    assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
 
 
 def test_the_coupled_step_runs_through_the_fast_phase_of_a_tall_collapse():
