@@ -112,12 +112,15 @@ def divergence_matrix(near, re, n0, row_of, pcol, m, n_p):
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(ri), np.concatenate(cj))), shape=(n_p, m * dim))
 
 
-def laplacian_matrix(lap, re, n0_lap, lam, pcol, n_p):
-    """L (n_p x n_p), 1/m^2: (L P)[pcol[k]] = (2d / (n0 lambda)) sum_j (P_j - P_k) w_kj (Koshizuka & Oka 1996,
-    eq. 12) over the pairs `lap` (:func:`pairs` at re), P_j = 0 off the unknowns (the free surface)."""
+def laplacian_matrix(lap, re, n0_lap, lam, pcol, n_p, coef=None):
+    """L (n_p x n_p), 1/m^2: (L P)[pcol[k]] = (2d / (n0 lambda)) sum_j c_kj (P_j - P_k) w_kj (Koshizuka & Oka 1996,
+    eq. 12) over the pairs `lap` (:func:`pairs` at re), P_j = 0 off the unknowns (the free surface); c_kj = `coef`
+    (one per pair; 1 if not given)."""
     i, j, dx, r2 = lap
     dim = dx.shape[1]
     w = 2.0 * dim / (n0_lap * lam) * (re / np.sqrt(r2) - 1.0)
+    if coef is not None:
+        w = w * coef
     ok = pcol[i] >= 0
     diag = np.bincount(pcol[i][ok], weights=w[ok], minlength=n_p)
     both = ok & (pcol[j] >= 0)
@@ -177,19 +180,23 @@ class CoupledStep:
         near = pairs(p.position, p.kind, near_s, near_i, c.re_n)  # once for G, D and the surface's neighbours
         G = gradient_matrix(near, c.re_n, c.n0, row_of, pcol, m, pk.size, minv)
         D = divergence_matrix(near, c.re_n, c.n0, row_of, pcol, m, pk.size)
-        L = laplacian_matrix(pairs(p.position, p.kind, start, index, c.re_lap), c.re_lap, c.n0_lap, c.lam, pcol,
-                             pk.size)
-        nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
-        # eps_k = beta dt / a_k, a_k the momentum matrix's diagonal at particle k (the mean over its components;
-        # rho_k on walls, which are not velocity unknowns): the Rhie-Chow coefficient of the momentum operator itself
+        # Rhie-Chow stabilisation with the momentum matrix's own coefficients: mob = 1/a, a its diagonal at the
+        # particle (the mean over the components; rho on walls, which do not move); the Laplacian's pair
+        # coefficient is the pair's mean mobility, the product D G carries each velocity particle's own
         a_diag = A.diagonal().reshape(m, dim).mean(axis=1)
-        a_k = np.where(row_of[pk] >= 0, a_diag[np.maximum(row_of[pk], 0)], p.density[pk])
-        eps = self.beta * dt / a_k
-        stab = sp.diags(eps) @ (L - D @ G)  # Rhie-Chow: the part of L that D G does not hold
+        mob = 1.0 / p.density
+        mob[rows] = 1.0 / a_diag
+        lap = pairs(p.position, p.kind, start, index, c.re_lap)
+        fk, fj = row_of[lap[0]] >= 0, row_of[lap[1]] >= 0
+        mk, mj = mob[lap[0]], mob[lap[1]]  # a fluid-wall pair takes the fluid particle's (the wall does not move)
+        coef = self.beta * dt * np.where(fk == fj, 0.5 * (mk + mj), np.where(fk, mk, mj))
+        L_eps = laplacian_matrix(lap, c.re_lap, c.n0_lap, c.lam, pcol, pk.size, coef)
+        stab = L_eps - D @ sp.diags(np.repeat(self.beta * dt * mob[rows], dim)) @ G
         K = sp.bmat([[A, dt * G], [D, -stab]], format="csc")
         # the number-density term: both signs where the neighbourhood is whole (no free-surface particle within
         # re_n), only a compression where it may be truncated by the surface
         excess = nd[pk] - c.n0
+        nu = np.where(p.kind[pk] == FLUID, p.viscosity[pk], 0.0)
         i_s, j_s = near[0], near[1]
         near_surface = np.zeros(n, dtype=np.bool_)
         near_surface[i_s[surface[j_s]]] = True
