@@ -10,7 +10,7 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
 (fluid and wall particles off the free surface, P = 0 on it), with the operators at x^n:
 
     rho_i u_i - dt [viscous term of viscous.py]_i + dt <grad P>_i = rho_i (u_i^n + dt g)          (momentum)
-    <div u>_k - eps_k (<lap P>_k - <div grad P>_k) = gamma_k (n_k - n0) / (n0 dt)                 (continuity)
+    <div u>_k - <lap_eps P>_k + <div (beta dt / a) grad P>_k = gamma_k (n_k - n0) / (n0 dt)       (continuity)
 
 * the viscous term is the implicit viscous step's own matrix, rows scaled by rho_i (viscous.py: the Laplacian
   pair form, or for granular pairs the central one, with the case's pair viscosity);
@@ -22,15 +22,20 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
   particles at rest;
 * pressure stabilisation in the form of Rhie & Chow (1983): collocated velocity and pressure with a difference
   gradient admit a pressure that alternates row by row, which <grad P> does not see. The continuity row carries
-  eps (L - D G) P: the MPS Laplacian L at re_lap less the product of the divergence and the gradient, which
-  cancels for a smooth pressure and not for the alternating one. eps_k = beta dt / a_k, a_k the momentum
-  matrix's diagonal at k (the mean over its components; rho_k on walls), beta = ``solver.coupled_stabilization``
-  (default 1): the Rhie-Chow coefficient of the momentum operator itself. For an inviscid fluid a_k = rho_k, and
-  at beta = 1 the continuity row is exactly the split step's pressure equation (D u* - dt/rho L P = 0). An
-  earlier eps = beta / (rho (nu / l0^2 + 1 / dt)) read the diagonal as rho (1 + nu dt / l0^2), where it is about
-  rho (1 + 3 nu dt / l0^2) (the granular pairs of the a = 2 dry collapse): the part of -eps D G that D A^-1 dt G
-  does not cancel then took over near close pairs (0.6 l0), drove +-150 kPa and blew that collapse up at 0.30 s
-  (l0 = 0.01 m);
+  (L_eps - D diag(beta dt / a) G) P, with the momentum matrix's own coefficients: a_i its diagonal at particle i
+  (the mean over the components), L_eps the MPS Laplacian at re_lap whose pair (k, j) is weighted by beta dt
+  times the pair's mean mobility (1/a_k + 1/a_j) / 2 (a fluid-wall pair: the fluid particle's 1/a, the wall does
+  not move; a wall-wall pair: 1/rho), beta = ``solver.coupled_stabilization`` (default 1). Wherever A^-1 is
+  close to diag(1/a), D A^-1 dt G cancels the product part and the pressure's operator is L_eps, a
+  variable-coefficient Laplacian. For an inviscid fluid (a = rho) at beta = 1 the continuity row is exactly the
+  split step's pressure equation (D u* - dt/rho L P = 0). Two simpler forms failed, both eps_k (L - D G) with
+  one coefficient per row: eps = beta / (rho (nu / l0^2 + 1 / dt)) reads the diagonal as rho (1 + nu dt /
+  l0^2) where it is about rho (1 + 3 nu dt / l0^2) (the granular pairs of the a = 2 dry collapse), and the part
+  of -eps D G that D A^-1 dt G does not cancel drove +-150 kPa beside close pairs (0.6 l0) and blew that collapse
+  up at 0.30 s (l0 = 0.01 m); eps_k = beta dt / a_k left the row of a very viscous sand particle next to a water
+  particle with almost no stabilisation of the water's pressure, which the row sees through D G: at the
+  drained slope's toe one step took the pressure from 3.5 to 426 kPa (its smallest singular mode 57% in that
+  water; 4.8 kPa with L_eps on the same state);
 * the number-density term gamma_k (n - n0) / (n0 dt) keeps the particle volume, gamma_k = gamma / (1 + nu_k dt /
   l0^2) with gamma = ``solver.relaxation`` (default 0.01, the mixed source's weight; Tanaka & Masunaga 2010): the
   pressure the correction asks for is then an inviscid fluid's, not rho nu times its rate. Undivided, a granular
