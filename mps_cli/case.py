@@ -450,8 +450,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                     "small cases; docs/limitations.md)"),
         "coupled_stabilization": Key("float", 1.0, in_range(1e-3, 10.0),
                                      doc="viscous_pressure = coupled: beta of the Rhie-Chow pressure stabilisation, "
-                                         "eps = beta / (rho (nu / l0^2 + 1 / dt)); 1: the split step's pressure "
-                                         "equation for an inviscid fluid (coupled.py)"),
+                                         "which scales the momentum matrix's mobilities dt / a; 1: the split step's "
+                                         "pressure equation for an inviscid fluid (coupled.py)"),
         "viscous_tolerance": Key("float", 1.0e-10, in_range(1e-16, 0.1),
                                  doc="implicit: relative residual of each velocity component's solve"),
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
