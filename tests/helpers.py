@@ -17,6 +17,19 @@ DAMBREAK_VALIDATION = ("time.end_time=0.24", "output.vtu=false")
 _RUNS: dict = {}
 
 
+def load_script(name: str):
+    """The module scripts/<name>.py (the validation scripts are not a package), loaded once."""
+    import importlib.util
+    import sys
+
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod  # dataclasses look their module up
+        spec.loader.exec_module(mod)
+    return sys.modules[name]
+
+
 def cached_run(tmp_path_factory, case_file, overrides=()) -> Path:
     """Run a case once per test session into a temporary run directory (reused by later callers)."""
     key = (str(case_file), tuple(overrides))

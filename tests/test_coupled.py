@@ -12,6 +12,8 @@ from mps_cli.operators import FLUID, lattice_constants
 from mps_cli.particles import build_particles
 from mps_cli.simulation import Simulation
 
+from .helpers import load_script
+
 CASES = Path(__file__).resolve().parent.parent / "cases"
 
 
@@ -201,14 +203,10 @@ def test_the_dry_collapse_deposit_stops_in_the_published_time_with_the_coupled_s
     run-out (1.2 a - 2.3 a), the surviving top (H0 within one spacing), the steepest slope (the repose angle
     atan(mu_s) + 2 deg) and the stop (the 99th percentile of the grains' mean speed over [t, t + 1 s] below 1 mm/s
     and the front within 2 mm, scripts/granular_collapse.py) within 2.5-5 sqrt(H0/g) ("flow stops after about 3
-    sqrt(H0/g)", Lube et al. 2005). Measured: stopped from 0.50 s (snapshots every 0.05 s; 0.58 mm/s over 0.5-1.5
-    s, 3.6 over 0.45-1.45), 4.95 sqrt(H0/g), r = 1.80 a, H_inf = 0.995 H0, steepest 21.8 deg. The split step creeps
+    sqrt(H0/g)", Lube et al. 2005). Measured: stopped from 0.50 s (snapshots every 0.05 s), 4.95 sqrt(H0/g), r = 1.80
+    a, H_inf = 0.996 H0, steepest 19.0 deg. The split step creeps
     at 2.5 mm/s at this spacing and does not stop (docs/limitations.md, "Granular deposits creep")."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("granular_collapse", CASES.parent / "scripts" / "granular_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("granular_collapse")
     m = mod.measure(0.5, cells=20, l0=0.01, end_time=2.0,
                     overrides=["solver.viscous_pressure=\"coupled\"", "solver.shear_rate_filter=0"])
     print(f"\ncoupled, dry a = 0.5 at l0 = 0.01 m: stopped at {m['t_stop']} s ({m['t_stop_over_t_ref']} sqrt(H0/g)), "
@@ -227,16 +225,12 @@ def test_the_coupled_step_runs_through_the_fast_phase_of_a_tall_collapse():
     0.36 s, the fastest phase (grains at 1-2 m/s, close pairs at 0.6 l0): no particle may move faster than twice
     the free-fall speed from H0, sqrt(2 g H0) = 2.8 m/s. With the Rhie-Chow coefficient read from rho (1 + nu dt /
     l0^2) instead of the momentum matrix's diagonal it blew up at 0.30 s (+-150 kPa beside close pairs, speeds to
-    84 m/s; coupled.py). Measured: the fastest particle at 2.2 m/s."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("granular_collapse", CASES.parent / "scripts" / "granular_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    84 m/s; coupled.py). Measured: the fastest particle at 2.3 m/s."""
+    mod = load_script("granular_collapse")
     case = mod.make_case(2.0, cells=20, l0=0.01, end_time=0.36, overrides=["solver.viscous_pressure=\"coupled\""])
     p = build_particles(case)
     grains = p.kind == FLUID
-    h0 = float(p.position[grains, 1].max() + 0.005)
+    h0 = float(p.position[grains, 1].max() + 0.5 * case.spacing)
     fastest = [0.0]
 
     def on_step(sim):

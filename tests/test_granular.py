@@ -2,7 +2,6 @@
 column collapse against the published run-out envelope (tests/data/granular_collapse.md, whose sources are Lube et
 al. 2005, Lajeunesse et al. 2005, Sarlin et al. 2021, Lagree et al. 2011; parameters of Jop et al. 2006)."""
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -11,6 +10,8 @@ import pytest
 
 from mps_cli import rheology as rh
 from mps_cli.case import CaseError, load_raw, parse_case
+
+from .helpers import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 GRANULAR = rh.GRANULAR
@@ -157,10 +158,7 @@ def test_the_granular_cases_round_trip_through_case_toml(name):
 
 # ------------------------------------------------------------------ dry column collapse
 def _script():
-    spec = importlib.util.spec_from_file_location("granular_collapse", ROOT / "scripts" / "granular_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("granular_collapse")
 
 
 @pytest.fixture(scope="module")
@@ -252,9 +250,7 @@ def test_the_central_term_has_no_force_for_a_rigid_rotation_and_gives_the_laplac
 def test_the_immersed_columns_hold_the_same_grain_volume():
     """scripts/immersed_collapse.py: Rondon et al.'s loose (phi0 0.55, H0 4.8 cm) and dense (0.60, 4.2 cm) columns of
     one grain volume, with their mixture densities phi rho_p + (1 - phi) rho_f."""
-    spec = importlib.util.spec_from_file_location("immersed_collapse", ROOT / "scripts" / "immersed_collapse.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("immersed_collapse")
     vol = {}
     for col in ("loose", "dense"):
         case = mod.make_case(col)
