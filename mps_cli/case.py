@@ -67,6 +67,8 @@ class Rheology:
     grain_density: float | None = None  # rho_s, kg/m^3 (inertial number)
     fluid_viscosity: float | None = None  # eta_f, Pa s (viscous number)
     pore_fluid: str | None = None  # "none" (dry: p' = P) | "water" (p' = P - p_hydrostatic - u_e)
+    # granular: p' from "pressure" (above) or "overburden" (the weight of the grains above in the column, less u_e)
+    effective_pressure: str | None = None
     volume_fraction: float | None = None  # phi0, initial solid volume fraction
     critical_volume_fraction: float | None = None  # phi_c
     dilatancy: float | None = None  # K of tan(psi) = K (phi - phi_eq)
@@ -478,6 +480,8 @@ PORE_FLUIDS = ("none", "water")  # granular: dry grains, or saturated with water
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
 OVERBURDEN_RESPONSES = ("none", "undrained")  # consolidation.py: u_e kept, or changed with the overburden (B = 1)
 EFFECTIVE_STRESSES = ("geostatic", "pressure")
+# granular: p' of the friction law from the MPS pressure (the mean stress), or from the weight of the grains above
+EFFECTIVE_PRESSURES = ("pressure", "overburden")
 SOLIDIFICATIONS = ("rigid", "dilatant")  # critical_shear_strain: nu = max_viscosity, or u_e = 0 (drained)
 DEFAULT_REGULARIZATION = 1000.0  # s, Papanastasiou exponent m: the unyielded material creeps at gamma_dot ~ 1/m
 DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic viscosity (1e9 x water's)
@@ -531,6 +535,11 @@ RHEOLOGY_KEYS = {
                          "\"inertial\")", doc="rho_s of the inertial number"),
     "fluid_viscosity": Key("float", 1.0e-3, positive, unit="Pa s", doc="eta_f, dynamic viscosity of the pore fluid "
                            "in the viscous number (water: 1e-3)"),
+    "effective_pressure": Key("choice", "pressure", choices=EFFECTIVE_PRESSURES,
+                              doc="granular: p' of the friction law from the pressure (the mean stress: P, less the "
+                                  "hydrostatic pore pressure and u_e with pore water) or from the overburden (the "
+                                  "(buoyant) weight of the grains above in the particle's l0-wide column, less u_e: "
+                                  "the lithostatic normal stress of depth-averaged models; docs/rheology.md)"),
     "pore_fluid": Key("choice", "water", choices=PORE_FLUIDS,
                       doc="granular: none (dry grains, p' = P) or water (saturated: p' = P - the hydrostatic pore "
                           "pressure below water_level - u_e, u_e by consolidation.py)"),
@@ -552,9 +561,10 @@ LIQUEFIED_YIELD = ("friction_angle", "regularization", "max_viscosity", "critica
 GRANULAR_KEYS = ("friction_angle", "limit_friction_angle", "reference_number", "flow_number", "grain_diameter",
                  "grain_density", "fluid_viscosity", "pore_fluid", "water_level", "volume_fraction",
                  "critical_volume_fraction", "dilatancy", "constrained_modulus", "consolidation_coefficient",
-                 "initial_pore_pressure_ratio", "initial_pore_pressure", "regularization", "max_viscosity")
+                 "initial_pore_pressure_ratio", "initial_pore_pressure", "regularization", "max_viscosity",
+                 "effective_pressure", "overburden_response")
 GRANULAR_WET_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure", "water_level",
-                     "constrained_modulus")  # granular: only with pore_fluid = "water"
+                     "constrained_modulus", "overburden_response")  # granular: only with pore_fluid = "water"
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY,
               "granular": GRANULAR_KEYS}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
@@ -1074,6 +1084,9 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
     if r["max_viscosity"] < kinematic_viscosity:
         ctx.fail(f"{p}.max_viscosity", f"must be >= the material's kinematic_viscosity {kinematic_viscosity:g} "
                  f"m^2/s, got {r['max_viscosity']!r}")
+    if r["effective_pressure"] == "overburden" and "water_level" in raw:
+        ctx.fail(f"{p}.water_level", "only used with effective_pressure = \"pressure\" (the overburden needs no "
+                 "water level)")
     keys = dict(r)
     if keys["volume_fraction"] is None:
         keys["volume_fraction"] = keys["critical_volume_fraction"]
@@ -1081,7 +1094,9 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
         keys["consolidation_coefficient"] = None
     if inertial:
         keys["fluid_viscosity"] = None
-    return Rheology(model="granular", effective_stress="pressure" if wet else None,
+    # effective_stress = "pressure" resolves the water level of the hydrostatic pore pressure (_resolve_water_level),
+    # which p' from the overburden does not use
+    return Rheology(model="granular", effective_stress="pressure" if wet and r["effective_pressure"] == "pressure" else None,
                     **{k: keys[k] for k in GRANULAR_KEYS})
 
 

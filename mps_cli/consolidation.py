@@ -221,7 +221,7 @@ class Consolidation:
         self.liquefied = liquefied_materials(case)
         self.cv = np.array([m.rheology.consolidation_coefficient or 0.0 for m in case.materials])  # m^2/s
         # overburden_response = "undrained": u_e follows the overburden of the current geometry (B = 1)
-        self.undrained = np.array([m.rheology.liquefied and m.rheology.overburden_response == "undrained"
+        self.undrained = np.array([m.rheology.pore_pressure and m.rheology.overburden_response == "undrained"
                                    for m in case.materials])
         g = math.sqrt(sum(x * x for x in case.gravity))
         self.buoyant_weight = np.array([(m.density - PORE_WATER_DENSITY) * g for m in case.materials])  # N/m^3

@@ -107,6 +107,10 @@ effective stress, with dilatancy (Roux & Radjai 1998; Pailha & Pouliquen
            p' = max(Pbar_i - rho_w |g| max(water_level - z_i, 0) - u_e,i, 0) for saturated sand
            (``pore_fluid = "water"``): total pressure (the neighbour-averaged MPS pressure of the last step)
            less the hydrostatic pore water pressure and the excess pore pressure u_e (consolidation.py);
+           with ``effective_pressure = "overburden"`` the weight of the grains above instead of the pressure:
+           p' = max((rho - rho_w) |g| z_c - u_e, 0) (dry: rho |g| z_c), z_c the depth below the material's
+           surface in the particle's l0-wide column (the lithostatic normal stress of depth-averaged models,
+           Savage & Hutter 1989, Iverson & George 2014; docs/rheology.md);
     I      the inertial number gamma_dot d sqrt(rho_s / p') (dry grains, ``flow_number = "inertial"``), or the
            viscous number J = eta_f gamma_dot / p' of immersed grains (``"viscous"``; Boyer, Guazzelli &
            Pouliquen 2011, Phys. Rev. Lett. 107:188301), with I0 (or J0) the ``reference_number``;
@@ -149,6 +153,7 @@ import numpy as np
 from numba import njit, prange
 
 from .case import PORE_WATER_DENSITY, Case
+from .consolidation import overburden_stress
 from .jit import PRANGE
 from .operators import DUMMY, FLUID, distance2, weight
 
@@ -514,6 +519,11 @@ class Rheology:
         self.modulus = per(lambda x: x.constrained_modulus or 0.0)  # Pa
         self.wet = np.array([x is not None and x.pore_pressure for x in gr])
         self.granular_level = per(lambda x: x.water_level if x.water_level is not None else 0.0)  # m
+        # effective_pressure = "overburden": p' + u_e is the (buoyant) weight of the grains above, per material
+        self.overburden = np.array([x is not None and x.effective_pressure == "overburden" for x in gr])
+        g_abs = math.sqrt(sum(g * g for g in case.gravity))
+        self.overburden_weight = np.array([(m.density - (PORE_WATER_DENSITY if w else 0.0)) * g_abs
+                                           for m, w in zip(mats, self.wet)])  # N/m^3
         self.stress = None  # (n,) Pa: p' + u_e of the last call (granular), for the dilatancy's local solve
         self.tan_psi = None  # (n,) tan psi of the last call (granular)
 
@@ -559,7 +569,9 @@ class Rheology:
         (:func:`current_effective_stress`). The pressure equation puts P = 0 at the centres of the free-surface
         particles, half a spacing below the surface they stand for; rho_top |g| l0 / 2 restores the weight of that
         half spacing: rho_top is the grains' density for dry grains (their own surface) and the water's for wet ones
-        (the free surface is the water's)."""
+        (the free surface is the water's). Materials with effective_pressure = "overburden" take instead the weight
+        of their grains above, (rho - rho_w if wet) |g| times the depth below the material's surface in the
+        particle's l0-wide column (consolidation.overburden_stress; the top particle at l0 / 2)."""
         n, dim = pos.shape
         zero = np.zeros(n)
         if pressure is None:
@@ -570,6 +582,9 @@ class Rheology:
         rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
         depth = np.maximum(self.granular_level[k] - pos[:, dim - 1], 0.0)
         out = pbar + 0.5 * self.l0 * g * rho_top - np.where(self.wet[k], self.rho_w_g * depth, 0.0)
+        if self.overburden.any():  # effective_pressure = "overburden": the weight above instead of the pressure
+            ov = overburden_stress(pos, material, kind, self.overburden, self.overburden_weight, self.l0)
+            out = np.where(self.overburden[k] & (material >= 0), ov, out)
         gran = (self.model[k] == GRANULAR) & (material >= 0) & (kind == FLUID)
         return np.where(gran, out, 0.0)
 

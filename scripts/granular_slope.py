@@ -15,6 +15,15 @@ top) + rho |g| (top - y); and the mean effective pressure p' (the friction law's
 there against the buoyant weight (rho - rho_w) |g| (top - y) (tops: the 99th percentile of the particles' heights
 plus l0 / 2). p' is the small difference of two pressures: a relative error e of the total pressure is
 e P / p' of p', some three times e for the lower half of the drained block.
+
+With ``--stress``, per printed snapshot also the stress state of the slope: the grains between 2 and 6 l0 below
+the surface where it lies between 10% and 90% of the initial height, their effective stress sigma' = -p' I +
+2 rho nu D (p' and nu the law's, written with the snapshot; D from the velocity the law saw, the filtered one with
+solver.shear_rate_filter) in the axes of the face slope theta: K = S / N, the slope-parallel normal stress over
+the slope-normal one (compressions), the mobilised friction T / N on slope-parallel planes, q / (mu_s p') (1: at
+the static yield), and the steepest slope such a state can hold at the yield, atan sqrt(mu_s^2 (1 + K)^2 / 4 -
+(1 - K)^2 / 4) (the yield q <= mu p' with p' = (S + N) / 2: it is atan mu_s at K = 1, simple shear, and less in a
+spreading, active state K < 1). Medians over those grains.
 """
 
 from __future__ import annotations
@@ -87,6 +96,60 @@ def pressure_ratios(run_dir: Path, material: str | None):
         return out
 
 
+def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
+    """{snapshot index: (K, T / N, q / (mu_s p'), steepest slope at the yield for that K in deg, grains)} for the
+    snapshots in `slopes` (index -> face slope, deg), as described for ``--stress`` in the module docstring."""
+    from mps_cli import rheology as rheo
+    from mps_cli.case import load_case
+    from mps_cli.neighbors import neighbor_list
+    from mps_cli.stepper import Constants
+    case = load_case(run_dir / "case.toml")
+    names = [m.name for m in case.materials]
+    k = names.index(material) if material else 0
+    mat = case.materials[k]
+    mu_s = math.tan(math.radians(mat.rheology.friction_angle))
+    c = Constants.from_case(case)
+    out = {}
+    with h5py.File(run_dir / "particles.h5", "r", locking=False) as f:
+        kind, material_id = f["particles/kind"][()], f["particles/material"][()]
+        l0 = float(f.attrs["spacing"])
+        snaps = sorted(f["snapshots"])
+        h0 = None
+        for i, name in enumerate(snaps):
+            snap = f["snapshots"][name]
+            pos = snap["position"][()]
+            sel = (kind == 0) & (material_id == k)
+            if h0 is None:
+                h0 = float(pos[sel, 1].max() + 0.5 * l0)
+            if i not in slopes or not np.isfinite(slopes[i]) or "effective_viscosity" not in snap:
+                continue
+            vel = snap["filtered_velocity"][()] if "filtered_velocity" in snap else snap["velocity"][()]
+            start, index = neighbor_list(pos, c.re_lap)
+            grad = rheo.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, rheo.CORRECTION_MIN_EIGEN)
+            d = 0.5 * (grad + np.transpose(grad, (0, 2, 1)))
+            tau = 2.0 * mat.density * snap["effective_viscosity"][()][:, None, None] * d  # Pa
+            pe = snap["effective_pressure"][()]
+            xc, top = surface_profile(pos[sel, 0], pos[sel, 1], l0)
+            col = np.clip(np.floor(pos[:, 0] / l0).astype(int), 0, top.size - 1)
+            depth = top[col] - pos[:, 1]
+            band = sel & (top[col] > 0.1 * h0) & (top[col] < 0.9 * h0) & (depth > 2 * l0) & (depth < 6 * l0)
+            if band.sum() < 5:
+                continue
+            th = math.radians(slopes[i])
+            s_ax, n_ax = np.array([math.cos(th), -math.sin(th)]), np.array([math.sin(th), math.cos(th)])
+            t = tau[band]
+            n_n = pe[band] - np.einsum("a,kab,b->k", n_ax, t, n_ax)
+            s_s = pe[band] - np.einsum("a,kab,b->k", s_ax, t, s_ax)
+            t_sn = np.einsum("a,kab,b->k", s_ax, t, n_ax)
+            q = np.sqrt(0.5 * np.einsum("kab,kab->k", t, t))
+            ok = (n_n > 0) & (pe[band] > 0)
+            kk = float(np.median(s_s[ok] / n_n[ok]))
+            lim = mu_s ** 2 * (1 + kk) ** 2 / 4 - (1 - kk) ** 2 / 4
+            out[i] = (kk, float(np.median(np.abs(t_sn[ok]) / n_n[ok])), float(np.median(q[ok] / (mu_s * pe[band][ok]))),
+                      math.degrees(math.atan(math.sqrt(lim))) if lim > 0 else 0.0, int(ok.sum()))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir", type=Path)
@@ -94,6 +157,8 @@ def main(argv=None) -> int:
     ap.add_argument("--every", type=float, default=0.5, help="print every this many seconds (default 0.5)")
     ap.add_argument("--pressure", action="store_true",
                     help="also the free water's, the material's total and its effective pressure (module docstring)")
+    ap.add_argument("--stress", action="store_true",
+                    help="also the stress state of the slope and the steepest slope it can hold (module docstring)")
     a = ap.parse_args(argv)
     material = a.material
     if material is None:
@@ -105,8 +170,18 @@ def main(argv=None) -> int:
     print(f"material {material!r}, l0 = {l0:g} m, initial height {h0:.3f} m")
     ratios = pressure_ratios(a.run_dir, material) if a.pressure else None
     extra = (" water P / rho_w g (top_w - y) | total P / weight above | p' / buoyant weight |" if a.pressure else "")
+    extra += " K = S / N | T / N | q / (mu_s p') | slope at yield (deg) |" if a.stress else ""
     print("| t (s) | face slope (deg) | steepest local (deg) | p99 mean speed over the last 1 s (mm/s) |" + extra)
-    print("|---|---|---|---|" + ("---|---|---|" if a.pressure else ""))
+    print("|---|---|---|---|" + ("---|---|---|" if a.pressure else "") + ("---|---|---|---|" if a.stress else ""))
+    printed = []
+    last = -1e9
+    for i, t in enumerate(times):
+        if t - last < a.every - 1e-9 and i != len(times) - 1:
+            continue
+        last = t
+        printed.append(i)
+    slopes = {i: face_slope(pos[i][:, 0], pos[i][:, 1], l0, h0) for i in printed}
+    states = stress_state(a.run_dir, material, slopes) if a.stress else {}
     last = -1e9
     for i, t in enumerate(times):
         if t - last < a.every - 1e-9 and i != len(times) - 1:
@@ -117,6 +192,8 @@ def main(argv=None) -> int:
         row = f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |"
         if ratios is not None:
             row += " {:.2f} | {:.2f} | {:.2f} |".format(*ratios[i][1:])
+        if a.stress:
+            row += (" {:.2f} | {:.2f} | {:.2f} | {:.1f} |".format(*states[i][:4]) if i in states else " | | | |")
         print(row)
     return 0
 

@@ -135,6 +135,8 @@ def _case(**rheology):
     ({"volume_fraction": 0.9}, "volume_fraction: must lie in [0.3, 0.74]"),
     ({"yield_stress": 10.0}, "yield_stress: only used with model = \"bingham\""),
     ({"pore_fluid": "water"}, "consolidation_coefficient: missing required key"),
+    ({"effective_pressure": "weight"}, "effective_pressure: got 'weight'; allowed: pressure, overburden"),
+    ({"overburden_response": "undrained"}, "overburden_response: only used with pore_fluid = \"water\""),
 ])
 def test_bad_granular_keys_name_the_key(change, message):
     with pytest.raises(CaseError) as exc:
@@ -154,6 +156,70 @@ def test_the_granular_cases_round_trip_through_case_toml(name):
     case = load_case(ROOT / "cases" / f"{name}.toml")
     again = parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "case.toml")
     assert again == case
+
+
+def _wet_case(*overrides):
+    from mps_cli.case import load_case
+    return load_case(ROOT / "cases" / "granular_drained_slope.toml", ["particles.spacing=0.01", *overrides])
+
+
+def test_the_overburden_needs_no_water_level():
+    with pytest.raises(CaseError) as exc:
+        _wet_case('materials.sand.rheology.effective_pressure="overburden"', "materials.sand.rheology.water_level=0.25")
+    assert "water_level: only used with effective_pressure = \"pressure\"" in str(exc.value)
+
+
+def test_a_case_with_the_overburden_round_trips_through_case_toml():
+    import tomllib
+
+    import tomli_w
+
+    from mps_cli.case import case_to_dict
+    case = _wet_case('materials.sand.rheology.effective_pressure="overburden"',
+                     'materials.sand.rheology.overburden_response="undrained"')
+    assert case.materials[0].rheology.water_level is None
+    assert parse_case(tomllib.loads(tomli_w.dumps(case_to_dict(case))), "case.toml") == case
+
+
+@pytest.mark.parametrize("wet", [True, False])
+def test_the_overburden_effective_pressure_is_the_buoyant_weight_above(wet):
+    """effective_pressure = "overburden": p' + u_e of a grain is the weight of the grains above it in its l0-wide
+    column, (rho - rho_w) |g| (top - z) for wet sand and rho |g| (top - z) for dry grains (top: the block's top, half a
+    spacing over its highest particle), whatever the pressure field: checked to round-off on the initial lattice
+    of the drained block with a pressure field that is not hydrostatic; the default reads that pressure instead."""
+    from mps_cli.neighbors import neighbor_list
+    from mps_cli.particles import build_particles
+    from mps_cli.stepper import Constants
+    if not wet:  # dry grains of the inertial law (the wet keys removed)
+        from mps_cli.case import apply_overrides, load_raw
+        raw = load_raw(ROOT / "cases" / "granular_drained_slope.toml")
+        r = raw["materials"]["sand"]["rheology"]
+        for k in ("consolidation_coefficient", "initial_pore_pressure_ratio", "fluid_viscosity"):
+            r.pop(k)
+        r.update(pore_fluid="none", flow_number="inertial", grain_diameter=5e-4, grain_density=2650.0)
+        raw = apply_overrides(raw, ["particles.spacing=0.01"])
+    cases = {}
+    for mode in ("pressure", "overburden"):
+        if wet:
+            cases[mode] = _wet_case(f'materials.sand.rheology.effective_pressure="{mode}"')
+        else:
+            raw["materials"]["sand"]["rheology"]["effective_pressure"] = mode
+            cases[mode] = parse_case(raw, "dry")
+    case = cases["overburden"]
+    p = build_particles(case)
+    c = Constants.from_case(case)
+    start, index = neighbor_list(p.position, c.re_lap)
+    pressure = 3000.0 + 500.0 * np.sin(40.0 * p.position[:, 0])  # Pa, anything but hydrostatic
+    sand = (p.material == 0) & (p.kind == 0)
+    rho = case.materials[0].density - (1000.0 if wet else 0.0)
+    expected = rho * 9.81 * (0.15 - p.position[:, 1])
+    got = rh.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
+                                                                     pressure)
+    np.testing.assert_allclose(got[sand], expected[sand], rtol=1e-12)
+    assert np.all(got[~sand] == 0.0)
+    default = rh.Rheology(cases["pressure"], c.re_n, c.n0, c.re_lap).granular_stress(
+        p.position, p.kind, p.material, start, index, pressure)
+    assert np.abs(default[sand] - expected[sand]).max() > 100.0  # the default follows the pressure field
 
 
 # ------------------------------------------------------------------ dry column collapse
