@@ -143,6 +143,8 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
             t_sn = np.einsum("a,kab,b->k", s_ax, t, n_ax)
             q = np.sqrt(0.5 * np.einsum("kab,kab->k", t, t))
             ok = (n_n > 0) & (pe[band] > 0)
+            if ok.sum() < 5:
+                continue
             kk = float(np.median(s_s[ok] / n_n[ok]))
             lim = mu_s ** 2 * (1 + kk) ** 2 / 4 - (1 - kk) ** 2 / 4
             out[i] = (kk, float(np.median(np.abs(t_sn[ok]) / n_n[ok])), float(np.median(q[ok] / (mu_s * pe[band][ok]))),

@@ -20,7 +20,9 @@ sand layer 0.3 m deep under 0.15 m of water over the whole tank: the same tank w
 --set overrides to its case.toml, runs --steps steps of the snapshot's dt (nothing written) and prints, per
 material over the second half of the steps: the rms of each particle's step-to-step pressure change, the median
 over the particles of their pressure's standard deviation, and the median, 99th percentile and largest speed at
-the end. The per-step noise of a late, nearly still state (docs/limitations.md).
+the end. The per-step noise of a late, nearly still state (docs/limitations.md). For granular materials also:
+how often the effective viscosity changes by more than a factor of 2 from one step to the next and how often it
+goes back and forth, and the step-to-step change of p' and its lag-1 correlation.
 """
 
 from __future__ import annotations
@@ -91,11 +93,16 @@ def late(run_dir: Path, overrides: list[str], steps: int) -> int:
     attrs, arr = read_state(run_dir / "particles.h5", last)
     p = particles_from_state(case, arr, run_dir / "particles.h5", last)  # as `mps run --resume` restores it
     st, dt = Stepper(case, p), float(attrs["dt"])
-    pressures = []
+    pressures, nus, pes = [], [], []
     for _ in range(steps):
         st.step(p, dt)
         pressures.append(p.pressure.copy())
+        nus.append(p.viscosity.copy())
+        if p.effective_pressure is not None:
+            pes.append(p.effective_pressure.copy())
     P = np.array(pressures[steps // 2:])
+    NU = np.log10(np.maximum(np.array(nus[steps // 2:]), 1e-12))
+    PE = np.array(pes[steps // 2:]) if pes else None
     speed = np.linalg.norm(p.velocity, axis=1)
     print(f"{run_dir}: {steps} steps of {dt:.3g} s from t = {float(attrs['time']):g} s"
           + (f" with {' '.join(overrides)}" if overrides else "") + f"; the last {P.shape[0]}:")
@@ -107,6 +114,16 @@ def late(run_dir: Path, overrides: list[str], steps: int) -> int:
               f"median standard deviation {np.median(P[:, sel].std(axis=0)):.0f} Pa; speed median "
               f"{1e3 * np.median(speed[sel]):.2f}, 99th percentile {1e3 * np.percentile(speed[sel], 99):.2f}, "
               f"largest {1e3 * speed[sel].max():.2f} mm/s")
+        if m.rheology.granular and PE is not None:
+            d = np.diff(NU[:, sel], axis=0)  # log10 of the step-to-step viscosity ratio
+            big = np.abs(d) > np.log10(2.0)
+            flip = big[1:] & big[:-1] & (np.sign(d[1:]) != np.sign(d[:-1]))
+            dp = np.diff(PE[:, sel], axis=0)
+            corr = float((dp[1:] * dp[:-1]).mean() / max((dp * dp).mean(), 1e-300))
+            print(f"    granular: effective viscosity changing by more than 2x in {100 * big.mean():.0f}% of the "
+                  f"particle-steps, back and forth (up then down, or down then up) in {100 * flip.mean():.0f}%; p' "
+                  f"mean {PE[:, sel].mean():.0f} Pa, step-to-step change {np.sqrt((dp ** 2).mean()):.0f} Pa rms, lag-1 "
+                  f"correlation of the changes {corr:+.2f} (-0.5: white noise on a steady level)")
     return 0
 
 
