@@ -395,11 +395,8 @@ def spheric_d8(tmp_path_factory):
     """SPHERIC Test 6 at D/l0 = 8 to t U/D = 8, the CI-sized run (`time.step = 0.025`), compared by
     scripts/spheric_test6.py with the reference (tests/data/spheric_test6_moving_square_re100_force.csv: the
     finite-difference solution of the SPHERIC benchmark, Colagrossi et al.; its header gives the source)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("spheric_test6", CASES.parent / "scripts" / "spheric_test6.py")
-    s6 = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(s6)
+    from .helpers import load_script
+    s6 = load_script("spheric_test6")
     out = tmp_path_factory.mktemp("spheric_d8") / "run"
     run_case(load_case(SPHERIC, ["particles.spacing=0.125", "time.step=0.025"]), out, quiet=True)
     r = s6.compare(out)

@@ -5,19 +5,11 @@ and the key. The separate, larger run: `python scripts/fuzz_cli.py` (1,000 case 
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import pytest
 
-from .helpers import ROOT
+from .helpers import load_script
 
-if "fuzz_cli" not in sys.modules:  # tests/test_robustness.py may have loaded it already
-    spec = importlib.util.spec_from_file_location("fuzz_cli", ROOT / "scripts" / "fuzz_cli.py")
-    _mod = importlib.util.module_from_spec(spec)
-    sys.modules["fuzz_cli"] = _mod  # its dataclasses look their module up
-    spec.loader.exec_module(_mod)
-fuzz = sys.modules["fuzz_cli"]
+fuzz = load_script("fuzz_cli")
 
 
 def test_case_mutations_are_refused_with_one_line(tmp_path):

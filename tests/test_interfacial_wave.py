@@ -2,20 +2,15 @@
 fluid in a closed box, its period against linear theory (Lamb 1932, Hydrodynamics, art. 231). The density ratio is
 the sand-water one of hamada1998; the script is scripts/interfacial_wave.py (finer spacings, other schemes)."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from .helpers import load_script
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("interfacial_wave", ROOT / "scripts" / "interfacial_wave.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("interfacial_wave")
 
 
 def test_theory_limits():

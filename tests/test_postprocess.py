@@ -411,12 +411,8 @@ def test_summary_states_the_windows_and_definitions(tmp_path):
 
 
 def _convergence_script():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("convergence", ROOT_DIR / "scripts" / "convergence.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from .helpers import load_script
+    return load_script("convergence")
 
 
 ROOT_DIR = Path(__file__).resolve().parent.parent

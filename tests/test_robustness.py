@@ -24,7 +24,7 @@ from mps_cli.output.hdf5 import read_snapshots
 from mps_cli.particles import build_particles
 from mps_cli.run import resume_run, run_case
 
-from .helpers import CASES, ROOT
+from .helpers import CASES, ROOT, load_script
 
 DAMBREAK = CASES / "dambreak.toml"
 # a tiny dam break: 10 x 20 fluid particles (518 in all), dt = 1 ms, a few ms of wall time per step
@@ -200,14 +200,7 @@ BASES = {name: tomllib.loads((CASES / f"{name}.toml").read_text()) for name in (
 
 def _fuzz_module():
     """scripts/fuzz_cli.py, whose raw-TOML path helpers this property test shares."""
-    import importlib.util
-
-    if "fuzz_cli" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("fuzz_cli", ROOT / "scripts" / "fuzz_cli.py")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["fuzz_cli"] = mod  # its dataclasses look their module up
-        spec.loader.exec_module(mod)
-    return sys.modules["fuzz_cli"]
+    return load_script("fuzz_cli")
 
 
 _paths, _get = _fuzz_module().paths, _fuzz_module().get  # every (key or index) path of a raw TOML document
