@@ -96,6 +96,14 @@ def pressure_ratios(run_dir: Path, material: str | None):
         return out
 
 
+def yield_slope(mu: float, k: float) -> float:
+    """The steepest slope (deg) a stress state with K = S / N (slope-parallel over slope-normal normal stress) holds
+    at the yield q <= mu p', p' = (S + N) / 2, q the in-plane shear stress radius: atan sqrt(mu^2 (1 + K)^2 / 4 -
+    (1 - K)^2 / 4) (0 where the state cannot be at rest)."""
+    lim = mu * mu * (1.0 + k) ** 2 / 4.0 - (1.0 - k) ** 2 / 4.0
+    return math.degrees(math.atan(math.sqrt(lim))) if lim > 0.0 else 0.0
+
+
 def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
     """{snapshot index: (K, T / N, q / (mu_s p'), steepest slope at the yield for that K in deg, grains)} for the
     snapshots in `slopes` (index -> face slope, deg), as described for ``--stress`` in the module docstring."""
@@ -146,9 +154,8 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
             if ok.sum() < 5:
                 continue
             kk = float(np.median(s_s[ok] / n_n[ok]))
-            lim = mu_s ** 2 * (1 + kk) ** 2 / 4 - (1 - kk) ** 2 / 4
             out[i] = (kk, float(np.median(np.abs(t_sn[ok]) / n_n[ok])), float(np.median(q[ok] / (mu_s * pe[band][ok]))),
-                      math.degrees(math.atan(math.sqrt(lim))) if lim > 0 else 0.0, int(ok.sum()))
+                      yield_slope(mu_s, kk), int(ok.sum()))
     return out
 
 

@@ -222,6 +222,44 @@ def test_the_overburden_effective_pressure_is_the_buoyant_weight_above(wet):
     assert np.abs(default[sand] - expected[sand]).max() > 100.0  # the default follows the pressure field
 
 
+def test_the_yield_slope_of_a_stress_state():
+    """scripts/granular_slope.py --stress: the steepest slope a state K = S / N holds at the yield q <= mu (S + N) / 2.
+    Simple shear (K = 1) holds atan mu (the inclined plane's repose angle); the best state, K = (1 + mu^2) / (1 -
+    mu^2), holds asin mu = atan(mu / sqrt(1 - mu^2)), the Mohr-Coulomb angle of this plane-strain yield (sin phi =
+    mu), and no state holds more; the active state of a spreading face holds less (K = 0.5, mu = tan 30 deg: 19.5
+    deg, by hand)."""
+    ys = load_script("granular_slope").yield_slope
+    mu = math.tan(math.radians(30.0))
+    assert ys(mu, 1.0) == pytest.approx(30.0, abs=1e-9)
+    best = (1 + mu * mu) / (1 - mu * mu)
+    assert ys(mu, best) == pytest.approx(math.degrees(math.asin(mu)), abs=1e-9)
+    assert max(ys(mu, k) for k in np.linspace(0.2, 3.0, 2801)) == pytest.approx(math.degrees(math.asin(mu)), abs=1e-3)
+    assert ys(mu, 0.5) == pytest.approx(math.degrees(math.atan(math.sqrt(mu * mu * 0.5625 - 0.0625))), abs=1e-12)
+    assert ys(mu, 0.5) == pytest.approx(19.47, abs=0.01)
+    assert ys(mu, 0.1) == 0.0  # q > mu p' for any T: no state at rest
+
+
+def test_the_slope_stress_diagnostic_reads_a_run(tmp_path):
+    """A smoke run of cases/granular_drained_slope.toml (coarse, l0 = 0.02 m, to 1.2 s: the face has slumped) and
+    scripts/granular_slope.py --stress on it: the stress columns are there and, where the band has grains, the band
+    is at the yield (the law's q / (mu_s p') = 1 within 5%: the grains are sheared) with 0 < K."""
+    import subprocess
+    import sys
+
+    run = tmp_path / "slope"
+    subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(ROOT / "cases" / "granular_drained_slope.toml"),
+                    "--set", "particles.spacing=0.02", "--set", "time.output_interval=0.2", "--end-time", "1.2",
+                    "--out", str(run), "-q"], check=True, timeout=600)
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "granular_slope.py"), str(run), "--stress",
+                          "--every", "0.2"], check=True, capture_output=True, text=True, timeout=600).stdout
+    assert "K = S / N" in out and "slope at yield (deg)" in out
+    rows = [[c.strip() for c in ln.split("|")[1:-1]] for ln in out.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    filled = [r for r in rows if r[4]]
+    assert filled, out
+    for r in filled:
+        assert float(r[4]) > 0.0 and abs(float(r[6]) - 1.0) < 0.05
+
+
 # ------------------------------------------------------------------ dry column collapse
 def _script():
     return load_script("granular_collapse")
