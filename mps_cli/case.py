@@ -1096,7 +1096,8 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
         keys["fluid_viscosity"] = None
     # effective_stress = "pressure" resolves the water level of the hydrostatic pore pressure (_resolve_water_level),
     # which p' from the overburden does not use
-    return Rheology(model="granular", effective_stress="pressure" if wet and r["effective_pressure"] == "pressure" else None,
+    from_pressure = wet and r["effective_pressure"] == "pressure"
+    return Rheology(model="granular", effective_stress="pressure" if from_pressure else None,
                     **{k: keys[k] for k in GRANULAR_KEYS})
 
 

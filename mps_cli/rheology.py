@@ -574,14 +574,15 @@ class Rheology:
         particle's l0-wide column (consolidation.overburden_stress; the top particle at l0 / 2)."""
         n, dim = pos.shape
         zero = np.zeros(n)
-        if pressure is None:
-            return zero
-        pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, zero, 0.0)
         k = np.maximum(material, 0)
-        g = self.rho_w_g / PORE_WATER_DENSITY  # |g|, m/s^2
-        rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
-        depth = np.maximum(self.granular_level[k] - pos[:, dim - 1], 0.0)
-        out = pbar + 0.5 * self.l0 * g * rho_top - np.where(self.wet[k], self.rho_w_g * depth, 0.0)
+        if pressure is None:
+            out = zero
+        else:
+            pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, zero, 0.0)
+            g = self.rho_w_g / PORE_WATER_DENSITY  # |g|, m/s^2
+            rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
+            depth = np.maximum(self.granular_level[k] - pos[:, dim - 1], 0.0)
+            out = pbar + 0.5 * self.l0 * g * rho_top - np.where(self.wet[k], self.rho_w_g * depth, 0.0)
         if self.overburden.any():  # effective_pressure = "overburden": the weight above instead of the pressure
             ov = overburden_stress(pos, material, kind, self.overburden, self.overburden_weight, self.l0)
             out = np.where(self.overburden[k] & (material >= 0), ov, out)

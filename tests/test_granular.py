@@ -217,6 +217,9 @@ def test_the_overburden_effective_pressure_is_the_buoyant_weight_above(wet):
                                                                      pressure)
     np.testing.assert_allclose(got[sand], expected[sand], rtol=1e-12)
     assert np.all(got[~sand] == 0.0)
+    first = rh.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
+                                                                       None)  # the first step: no pressure yet
+    np.testing.assert_allclose(first[sand], expected[sand], rtol=1e-12)
     default = rh.Rheology(cases["pressure"], c.re_n, c.n0, c.re_lap).granular_stress(
         p.position, p.kind, p.material, start, index, pressure)
     assert np.abs(default[sand] - expected[sand]).max() > 100.0  # the default follows the pressure field
