@@ -137,15 +137,16 @@ def case_info(case: Case) -> str:
                          f"{r.volume_fraction:g}, phi_c = {r.critical_volume_fraction:g}, dilatancy K = {r.dilatancy:g}; "
                          f"m = {r.regularization:g} s, nu_eff <= {r.max_viscosity:g} m^2/s")
             overburden = r.effective_pressure == "overburden"
-            lines.append("    " + ((("p' = (rho - rho_w) g z_c - u_e (overburden)" if overburden else
-                                    f"pore water below {r.water_level:g} m")
-                                   + f": c_v = {r.consolidation_coefficient:g} m^2/s, "
-                                   f"initial pore pressure {r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
-                                   + (f", E_oed = {r.constrained_modulus:g} Pa" if r.constrained_modulus else "")
-                                   + (", u_e follows the overburden (undrained)" if r.overburden_response == "undrained"
-                                      else ""))
-                                  if r.pore_pressure else
-                                  ("dry grains: p' = rho g z_c (overburden)" if overburden else "dry grains: p' = P")))
+            if not r.pore_pressure:
+                line = "dry grains: p' = rho g z_c (overburden)" if overburden else "dry grains: p' = P"
+            else:
+                line = (("p' = (rho - rho_w) g z_c - u_e (overburden)" if overburden else
+                         f"pore water below {r.water_level:g} m")
+                        + f": c_v = {r.consolidation_coefficient:g} m^2/s, initial pore pressure "
+                        f"{r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
+                        + (f", E_oed = {r.constrained_modulus:g} Pa" if r.constrained_modulus else "")
+                        + (", u_e follows the overburden (undrained)" if r.overburden_response == "undrained" else ""))
+            lines.append("    " + line)
         if r.model == "bingham":
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "

@@ -521,9 +521,10 @@ class Rheology:
         self.granular_level = per(lambda x: x.water_level if x.water_level is not None else 0.0)  # m
         # effective_pressure = "overburden": p' + u_e is the (buoyant) weight of the grains above, per material
         self.overburden = np.array([x is not None and x.effective_pressure == "overburden" for x in gr])
-        g_abs = math.sqrt(sum(g * g for g in case.gravity))
-        self.overburden_weight = np.array([(m.density - (PORE_WATER_DENSITY if w else 0.0)) * g_abs
-                                           for m, w in zip(mats, self.wet)])  # N/m^3
+        self.overburden_weight = (self.rho - np.where(self.wet, PORE_WATER_DENSITY, 0.0)) * (
+            self.rho_w_g / PORE_WATER_DENSITY)  # N/m^3: (rho - rho_w if wet) |g|
+        # p' from the pressure for some granular material (else the pressure part is not computed)
+        self.from_pressure = bool(((self.model == GRANULAR) & ~self.overburden).any())
         self.stress = None  # (n,) Pa: p' + u_e of the last call (granular), for the dilatancy's local solve
         self.tan_psi = None  # (n,) tan psi of the last call (granular)
 
@@ -575,7 +576,7 @@ class Rheology:
         n, dim = pos.shape
         zero = np.zeros(n)
         k = np.maximum(material, 0)
-        if pressure is None:
+        if pressure is None or not self.from_pressure:
             out = zero
         else:
             pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, zero, 0.0)

@@ -104,9 +104,10 @@ def yield_slope(mu: float, k: float) -> float:
     return math.degrees(math.atan(math.sqrt(lim))) if lim > 0.0 else 0.0
 
 
-def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
+def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float], h0: float):
     """{snapshot index: (K, T / N, q / (mu_s p'), steepest slope at the yield for that K in deg, grains)} for the
-    snapshots in `slopes` (index -> face slope, deg), as described for ``--stress`` in the module docstring."""
+    snapshots in `slopes` (index -> face slope, deg), as described for ``--stress`` in the module docstring; h0 (m)
+    the material's initial height."""
     from mps_cli import rheology as rheo
     from mps_cli.case import load_case
     from mps_cli.neighbors import neighbor_list
@@ -119,18 +120,15 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
     c = Constants.from_case(case)
     out = {}
     with h5py.File(run_dir / "particles.h5", "r", locking=False) as f:
-        kind, material_id = f["particles/kind"][()], f["particles/material"][()]
+        kind = f["particles/kind"][()]
+        sel = (kind == 0) & (f["particles/material"][()] == k)
         l0 = float(f.attrs["spacing"])
         snaps = sorted(f["snapshots"])
-        h0 = None
-        for i, name in enumerate(snaps):
-            snap = f["snapshots"][name]
-            pos = snap["position"][()]
-            sel = (kind == 0) & (material_id == k)
-            if h0 is None:
-                h0 = float(pos[sel, 1].max() + 0.5 * l0)
-            if i not in slopes or not np.isfinite(slopes[i]) or "effective_viscosity" not in snap:
+        for i, theta in slopes.items():
+            snap = f["snapshots"][snaps[i]]
+            if not np.isfinite(theta) or "effective_viscosity" not in snap:
                 continue
+            pos = snap["position"][()]
             vel = snap["filtered_velocity"][()] if "filtered_velocity" in snap else snap["velocity"][()]
             start, index = neighbor_list(pos, c.re_lap)
             grad = rheo.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, rheo.CORRECTION_MIN_EIGEN)
@@ -143,7 +141,7 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float]):
             band = sel & (top[col] > 0.1 * h0) & (top[col] < 0.9 * h0) & (depth > 2 * l0) & (depth < 6 * l0)
             if band.sum() < 5:
                 continue
-            th = math.radians(slopes[i])
+            th = math.radians(theta)
             s_ax, n_ax = np.array([math.cos(th), -math.sin(th)]), np.array([math.sin(th), math.cos(th)])
             t = tau[band]
             n_n = pe[band] - np.einsum("a,kab,b->k", n_ax, t, n_ax)
@@ -182,23 +180,18 @@ def main(argv=None) -> int:
     extra += " K = S / N | T / N | q / (mu_s p') | slope at yield (deg) |" if a.stress else ""
     print("| t (s) | face slope (deg) | steepest local (deg) | p99 mean speed over the last 1 s (mm/s) |" + extra)
     print("|---|---|---|---|" + ("---|---|---|" if a.pressure else "") + ("---|---|---|---|" if a.stress else ""))
-    printed = []
+    printed = []  # the snapshots printed: every `--every` s, and the last
     last = -1e9
     for i, t in enumerate(times):
-        if t - last < a.every - 1e-9 and i != len(times) - 1:
-            continue
-        last = t
-        printed.append(i)
+        if t - last >= a.every - 1e-9 or i == len(times) - 1:
+            last = t
+            printed.append(i)
     slopes = {i: face_slope(pos[i][:, 0], pos[i][:, 1], l0, h0) for i in printed}
-    states = stress_state(a.run_dir, material, slopes) if a.stress else {}
-    last = -1e9
-    for i, t in enumerate(times):
-        if t - last < a.every - 1e-9 and i != len(times) - 1:
-            continue
-        last = t
-        x, y = pos[i][:, 0], pos[i][:, 1]
+    states = stress_state(a.run_dir, material, slopes, h0) if a.stress else {}
+    for i in printed:
+        t, x, y = times[i], pos[i][:, 0], pos[i][:, 1]
         speed = "" if np.isnan(v99[i]) else f"{1e3 * v99[i]:.2f}"
-        row = f"| {t:.2f} | {face_slope(x, y, l0, h0):.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |"
+        row = f"| {t:.2f} | {slopes[i]:.1f} | {max_slope(x, y, l0)[0]:.1f} | {speed} |"
         if ratios is not None:
             row += " {:.2f} | {:.2f} | {:.2f} |".format(*ratios[i][1:])
         if a.stress:
