@@ -73,6 +73,13 @@ class Rheology:
     critical_volume_fraction: float | None = None  # phi_c
     dilatancy: float | None = None  # K of tan(psi) = K (phi - phi_eq)
     constrained_modulus: float | None = None  # E_oed = 1/m_v, Pa: u_e source -E_oed gamma_dot tan(psi)
+    # elastoplastic (a deviatoric effective stress as state, Mohr-Coulomb; elastoplastic.py, docs/rheology.md)
+    shear_modulus: float | None = None  # G, Pa
+    poisson_ratio: float | None = None  # nu of the skeleton: K0 = nu / (1 - nu), E_oed = 2 G (1 - nu) / (1 - 2 nu)
+    cohesion: float | None = None  # c, Pa
+    dilatancy_angle: float | None = None  # psi, degrees
+    tension_cutoff: float | None = None  # Pa: s = 0 where p' < -tension_cutoff
+    initial_stress: str | None = None  # "k0" | "isotropic"
 
     @property
     def liquefied(self) -> bool:
@@ -83,10 +90,14 @@ class Rheology:
         return self.model == "granular"
 
     @property
+    def elastoplastic(self) -> bool:
+        return self.model == "elastoplastic"
+
+    @property
     def pore_pressure(self) -> bool:
         """An excess pore pressure u_e per particle that consolidates (consolidation.py): liquefied, or granular
         with pore water."""
-        return self.liquefied or (self.granular and self.pore_fluid == "water")
+        return self.liquefied or ((self.granular or self.elastoplastic) and self.pore_fluid == "water")
 
     @property
     def yields(self) -> bool:
@@ -474,7 +485,7 @@ MATERIAL_KEYS = {
 }
 # [materials.<name>.rheology]; every key but `model` belongs to the models of MODEL_KEYS: "liquefied"
 # (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
-RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham", "granular")
+RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham", "granular", "elastoplastic")
 FLOW_NUMBERS = ("inertial", "viscous")  # granular: I = gamma_dot d sqrt(rho_s / p'), or J = eta_f gamma_dot / p'
 PORE_FLUIDS = ("none", "water")  # granular: dry grains, or saturated with water (u_e, consolidation.py)
 PORE_PRESSURE_PROFILES = ("geostatic", "uniform")
@@ -488,8 +499,9 @@ DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic 
 RHEOLOGY_KEYS = {
     "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS,
                  doc="newtonian (constant nu), liquefied (excess pore pressure that consolidates; consolidation.py), "
-                     "bingham (yield stress; rheology.py), or granular (mu(I) friction in effective stress with "
-                     "dilatancy; rheology.py)"),
+                     "bingham (yield stress; rheology.py), granular (mu(I) friction in effective stress with "
+                     "dilatancy; rheology.py), or elastoplastic (a deviatoric effective stress as state, "
+                     "Mohr-Coulomb; elastoplastic.py)"),
     "consolidation_coefficient": Key("float", None, positive, unit="m^2/s", default_doc="required (liquefied)",
                                      doc="c_v of Terzaghi's consolidation equation"),
     "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0),
@@ -552,6 +564,25 @@ RHEOLOGY_KEYS = {
     "constrained_modulus": Key("float", None, positive, unit="Pa", default_doc="required (granular, pore water, "
                                "dilatancy > 0)", doc="E_oed = 1/m_v: the excess pore pressure changes by -E_oed "
                                "gamma_dot tan(psi) per second (consolidation with a volume-change source)"),
+    # elastoplastic (elastoplastic.py)
+    "shear_modulus": Key("float", None, positive, unit="Pa", default_doc="required (elastoplastic)",
+                         doc="elastoplastic: G of the hypoelastic law (loose sand at the low stresses of a 1 g model: "
+                             "about 1-20 MPa, Hardin & Drnevich 1972; the step is implicit, so any G is stable)"),
+    "poisson_ratio": Key("float", 0.3, rule("[0, 0.5)", lambda v: None if 0.0 <= v < 0.5 else
+                         "must lie in [0, 0.5)"), doc="elastoplastic: nu of the drained skeleton (sand 0.2-0.35): the "
+                         "coefficient at rest K0 = nu / (1 - nu) of the initial state and E_oed = 2 G (1 - nu) / "
+                         "(1 - 2 nu) of the dilatancy source"),
+    "cohesion": Key("float", 0.0, non_negative, unit="Pa", doc="elastoplastic: c of the Mohr-Coulomb yield "
+                    "sqrt(J2) <= sin(phi) p' + c cos(phi) (0 for sand)"),
+    "dilatancy_angle": Key("float", 0.0, rule("[0, friction_angle]", lambda v: None if 0.0 <= v < 90.0 else
+                           "must lie in [0, 90) degrees"), unit="deg", doc="elastoplastic: psi; the plastic volume "
+                           "change sin(psi) d gamma_p (wet sand: the excess pore pressure source -E_oed sin(psi) "
+                           "d gamma_p); 0: isochoric"),
+    "tension_cutoff": Key("float", 0.0, non_negative, unit="Pa", doc="elastoplastic: the skeleton carries no "
+                          "deviatoric stress where p' < -tension_cutoff"),
+    "initial_stress": Key("choice", "k0", choices=("k0", "isotropic"),
+                          doc="elastoplastic: the stress at t = 0, the geostatic K0 = nu / (1 - nu) state of a "
+                              "deposit (the K0 procedure) or isotropic (s = 0)"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
                   "overburden_response")
@@ -565,8 +596,11 @@ GRANULAR_KEYS = ("friction_angle", "limit_friction_angle", "reference_number", "
                  "effective_pressure", "overburden_response")
 GRANULAR_WET_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure", "water_level",
                      "constrained_modulus", "overburden_response")  # granular: only with pore_fluid = "water"
+ELASTOPLASTIC_KEYS = ("shear_modulus", "poisson_ratio", "friction_angle", "cohesion", "dilatancy_angle",
+                      "tension_cutoff", "initial_stress", "pore_fluid", "water_level", "consolidation_coefficient",
+                      "initial_pore_pressure_ratio", "initial_pore_pressure", "overburden_response")
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY,
-              "granular": GRANULAR_KEYS}
+              "granular": GRANULAR_KEYS, "elastoplastic": ELASTOPLASTIC_KEYS}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
 BLOCK_KEYS = {"material": Key("str", doc="a [materials.<name>] name"),
               "min": Key("vector", unit="m", doc="lower corner of the block"),
@@ -836,7 +870,14 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     sv = dict(t["solver"])
     if sv["relaxation"] is None:  # coupled: its continuity row is the mixed source's (coupled.py)
         sv["relaxation"] = DEFAULT_RELAXATION["mixed" if sv["viscous_pressure"] == "coupled" else sv["pressure_source"]]
-    yielding = [m.name for m in materials if m.rheology.yields]
+    yielding = [m.name for m in materials if m.rheology.yields or m.rheology.elastoplastic]
+    plastic = [m.name for m in materials if m.rheology.elastoplastic]
+    if plastic and sv["viscosity_average"] != "harmonic":
+        ctx.fail("solver.viscosity_average", f"the elastoplastic material {plastic[0]!r} needs \"harmonic\" (its "
+                 "elastic increment takes the central pair form of viscous.py)")
+    if plastic and sv["viscous_pressure"] == "coupled":
+        ctx.fail("solver.viscous_pressure", f"\"coupled\" does not support the elastoplastic material "
+                 f"{plastic[0]!r} yet; allowed with it: \"previous\", \"incremental\", \"none\"")
     if sv["viscosity_scheme"] is None:
         sv["viscosity_scheme"] = "implicit" if yielding else "explicit"
     elif yielding and sv["viscosity_scheme"] == "explicit":
@@ -1023,6 +1064,8 @@ def _rheology(ctx: _Ctx, path: str, raw, density: float, kinematic_viscosity: fl
                         regularization=r["regularization"], max_viscosity=r["max_viscosity"])
     if model == "granular":
         return _granular(ctx, path, raw, r, density, kinematic_viscosity)
+    if model == "elastoplastic":
+        return _elastoplastic(ctx, path, raw, r, density)
     if r["consolidation_coefficient"] is None:
         ctx.fail(f"{path}.rheology.consolidation_coefficient",
                  "missing required key (model = \"liquefied\" needs c_v > 0, m^2/s)")
@@ -1099,6 +1142,39 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
     from_pressure = wet and r["effective_pressure"] == "pressure"
     return Rheology(model="granular", effective_stress="pressure" if from_pressure else None,
                     **{k: keys[k] for k in GRANULAR_KEYS})
+
+
+def _elastoplastic(ctx: _Ctx, path: str, raw, r: dict, density: float) -> Rheology:
+    """The checked ``model = "elastoplastic"`` rheology (elastoplastic.py, docs/rheology.md#elasto-plastic-sand)."""
+    p = f"{path}.rheology"
+    for k, why in (("shear_modulus", "G > 0, Pa"), ("friction_angle", "phi in [0, 90) degrees")):
+        if r[k] is None:
+            ctx.fail(f"{p}.{k}", f"missing required key (model = \"elastoplastic\" needs {why})")
+    if r["dilatancy_angle"] > r["friction_angle"]:
+        ctx.fail(f"{p}.dilatancy_angle", f"must be <= friction_angle ({r['friction_angle']:g} deg), got "
+                 f"{r['dilatancy_angle']!r}")
+    if r["friction_angle"] == 0.0 and r["cohesion"] == 0.0:
+        ctx.fail(f"{p}.cohesion", "must be > 0 when friction_angle = 0 (the skeleton would have no strength)")
+    wet = r["pore_fluid"] == "water"
+    if wet:
+        if r["consolidation_coefficient"] is None:
+            ctx.fail(f"{p}.consolidation_coefficient", "missing required key (pore_fluid = \"water\" needs c_v > 0, "
+                     "m^2/s)")
+        if density <= PORE_WATER_DENSITY:
+            ctx.fail(f"{path}.density", f"{density:g} kg/m^3: pore_fluid = \"water\" needs the saturated density "
+                     f"above the pore water's {PORE_WATER_DENSITY:g} kg/m^3")
+    else:
+        for k in GRANULAR_WET_ONLY:
+            if k in raw and k in ELASTOPLASTIC_KEYS:
+                ctx.fail(f"{p}.{k}", "only used with pore_fluid = \"water\"")
+    keys = {k: r[k] for k in ELASTOPLASTIC_KEYS}
+    if not wet:
+        for k in ("consolidation_coefficient", "water_level", "initial_pore_pressure_ratio", "initial_pore_pressure",
+                  "overburden_response"):
+            keys[k] = None
+    # wet: p' = Pbar - the hydrostatic pore pressure below water_level - u_e; the level resolves like the
+    # effective_stress = "pressure" of the other models (_resolve_water_level)
+    return Rheology(model="elastoplastic", effective_stress="pressure" if wet else None, **keys)
 
 
 def _resolve_water_level(ctx: _Ctx, m: "Material", blocks, dim: int) -> "Material":

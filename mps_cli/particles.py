@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import consolidation, rheology
+from . import consolidation, elastoplastic, rheology
 from .case import Case
 from .operators import DUMMY, FLUID, WALL
 
@@ -48,6 +48,12 @@ class Particles:
     volume_fraction: np.ndarray | None = None
     effective_pressure: np.ndarray | None = None
     flow_number: np.ndarray | None = None
+    # elasto-plastic materials only (elastoplastic.py), else None: the deviatoric effective stress s (N, dim, dim) Pa
+    # (state), the return ratio r of its last update (N,) (1 elastic, < 1 yielded, 0 no skeleton; state) and the
+    # accumulated plastic shear strain (N,) (state); their p' is `effective_pressure`
+    stress: np.ndarray | None = None
+    yield_ratio: np.ndarray | None = None
+    plastic_strain: np.ndarray | None = None
     # rigid bodies (bodies.py): body index of each particle (N,) int32, -1 for the fluid and the tank; and the
     # positions (m) at t = 0 of the body particles (body >= 0, in index order), which their motion displaces
     body: np.ndarray | None = None
@@ -202,6 +208,9 @@ def build_particles(case: Case) -> Particles:
     u0 = sigma0 = None
     if consolidation.active(case):  # initial excess pore pressure from the initial geometry
         u0, sigma0 = consolidation.initial_state(case, pos, material, kind)
+    s0 = r0 = p0 = None
+    if elastoplastic.active(case):  # the geostatic (K0) stress state of the elasto-plastic materials
+        s0, r0, p0 = elastoplastic.ElastoPlastic(case, 1.0, 1.0).initial_state(pos, material, kind, u0)
     return Particles(
         position=pos,
         velocity=velocity,
@@ -220,7 +229,10 @@ def build_particles(case: Case) -> Particles:
         body=body,
         body_origin=pos[body >= 0].copy(),
         volume_fraction=rheology.initial_volume_fraction(case, material, kind),
-        effective_pressure=np.zeros(n) if rheology.granular_active(case) else None,
+        effective_pressure=p0 if p0 is not None else np.zeros(n) if rheology.granular_active(case) else None,
+        stress=s0,
+        yield_ratio=r0,
+        plastic_strain=None if s0 is None else np.zeros(n),
         flow_number=np.zeros(n) if rheology.granular_active(case) else None,
     )
 

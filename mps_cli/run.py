@@ -42,7 +42,7 @@ from . import rheology
 from .bodies import ForceLog
 from .probes import ProbeLog
 from .consolidation import pore_pressure_ratio
-from .output.hdf5 import GRANULAR_FIELDS, HDF5Writer, last_resumable, read_state, truncate
+from .output.hdf5 import GRANULAR_FIELDS, HDF5Writer, elastoplastic_fields, last_resumable, read_state, truncate
 from .output.vtu import VTUSeries
 from .particles import Particles, build_particles
 from .simulation import Progress, Simulation, SimulationFailed, SimulationInterrupted
@@ -201,6 +201,8 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
             for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
                 if getattr(parts, k) is not None:
                     fields[k] = getattr(parts, k)
+            if parts.stress is not None:  # elasto-plastic materials (elastoplastic.py)
+                fields.update(elastoplastic_fields(parts))
             if bodies is not None:  # rigid bodies: the body index of each particle (-1 off the bodies)
                 fields["body"] = parts.body
             vtu.write(idx, t, parts.position, fields)
@@ -367,6 +369,15 @@ def particles_from_state(case: Case, arr: dict, h5_path: Path, last) -> Particle
         for k in GRANULAR_FIELDS:  # effective_pressure, flow_number (diagnostics, recomputed each step)
             if k != "volume_fraction" and k in arr:
                 setattr(p, k, np.ascontiguousarray(arr[k], dtype=np.float64))
+    if p.stress is not None:  # elasto-plastic materials: s, r and the plastic strain are state
+        for k, attr in (("deviatoric_stress", "stress"), ("yield_ratio", "yield_ratio"),
+                        ("plastic_strain", "plastic_strain")):
+            if k not in arr:
+                raise RunDirectoryError(f"{h5_path}: snapshot {last} has no {k} for the elastoplastic material(s); "
+                                        "cannot resume")
+            setattr(p, attr, np.ascontiguousarray(arr[k], dtype=np.float64))
+        if "effective_pressure" in arr:
+            p.effective_pressure = np.ascontiguousarray(arr["effective_pressure"], dtype=np.float64)
     if p.filtered_velocity is not None:  # solver.shear_rate_filter > 0: the filtered velocity is state
         if "filtered_velocity" not in arr:
             raise RunDirectoryError(f"{h5_path}: snapshot {last} has no filtered_velocity for solver.shear_rate_filter; "

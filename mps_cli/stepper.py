@@ -43,6 +43,7 @@ from numba import njit, prange
 from . import bodies as bd
 from . import consolidation as cons
 from . import coupled as cp
+from . import elastoplastic as ep
 from . import operators as op
 from . import pressure as ppe
 from . import rheology as rheo
@@ -182,11 +183,14 @@ class Stepper:
         self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
         self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
                                                s.max_iterations, s.linear_solver, s.viscous_tolerance,
-                                               coupled=rheo.granular_active(case))
+                                               coupled=rheo.granular_active(case) or ep.active(case))
                         if s.viscosity_scheme == "implicit" else None)
         # 2-9 in one system when solver.viscous_pressure = "coupled" (coupled.py); else None
         self.coupled = (cp.CoupledStep(self.c, self.viscous, s, self.gravity)
                         if self.viscous is not None and s.viscous_pressure == "coupled" else None)
+        # elasto-plastic materials: the stress force in 2, the elastic increment in the viscous solve, the stress
+        # update after 9 (elastoplastic.py); None (and no cost) when there are none
+        self.elastoplastic = ep.ElastoPlastic(case, self.c.re_n, self.c.n0) if ep.active(case) else None
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
@@ -199,6 +203,10 @@ class Stepper:
         if self.consolidation is not None and particles.pore_pressure is None:  # particles not from build_particles
             particles.pore_pressure, particles.effective_stress0 = cons.initial_state(
                 case, particles.position, particles.material, particles.kind)
+        if self.elastoplastic is not None and particles.stress is None:  # particles not from build_particles
+            particles.stress, particles.yield_ratio, particles.effective_pressure = self.elastoplastic.initial_state(
+                particles.position, particles.material, particles.kind, particles.pore_pressure)
+            particles.plastic_strain = np.zeros(particles.n)
 
     # ------------------------------------------------------------------ helpers
     def _tick(self, name: str, t0: float) -> float:
@@ -265,6 +273,14 @@ class Stepper:
             p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
             if self.rheology.granular:  # granular: p' and I of this viscosity, written with the snapshots
                 p.effective_pressure, p.flow_number = self.rheology.effective_pressure, self.rheology.number
+        vel_n, marker = p.velocity, p.effective_pressure  # u^n of the viscous solve; the central-pair marker
+        if self.elastoplastic is not None:  # u^n + dt div(r s^n)/rho, and nu + r G dt/rho (elastoplastic.py)
+            nu_ep, marker_ep = self.elastoplastic.viscosity(p.material, p.kind, p.yield_ratio, dt)
+            plastic = marker_ep > 0.0
+            p.viscosity = np.where(plastic, nu_ep, p.viscosity)
+            marker = marker_ep if marker is None else np.where(plastic, 1.0, marker)
+            vel_n = p.velocity + dt * self.elastoplastic.acceleration(p.position, p.stress, p.yield_ratio, p.kind,
+                                                                      p.material, near_s, near_i)
         if self.coupled is not None:  # 2-9: velocity and pressure from one system at x^n (coupled.py)
             return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t)
         if self.viscous is None:
@@ -284,8 +300,10 @@ class Stepper:
                                                     op.CORRECTION_MIN_EIGEN)
                 if s.viscous_pressure == "previous":  # neighbour-averaged (viscous.py)
                     acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
-            u_star, x_star = self.viscous.predict(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
-                                                  self.gravity, dt, acc_prev, p.effective_pressure)
+            u_star, x_star = self.viscous.predict(p.position, vel_n, p.kind, p.viscosity, p.density, start, index,
+                                                  self.gravity, dt, acc_prev, marker)
+            if self.elastoplastic is not None:  # the velocity of the elastic increment: that of the solve
+                u_elastic = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
             if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
                 u_solved = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
                 bodies.viscous_force(p.position, u_solved, p.kind, p.viscosity, p.density, start, index, c.re_lap,
@@ -346,9 +364,25 @@ class Stepper:
             bodies.pressure_force(x_star, pressure, p.kind, near_s, near_i, c.re_n, c.n0)
             bodies.end_step(p)
             t = self._tick("bodies", t)
+        if self.elastoplastic is not None:  # the stress update with u^{n+1} at x^{n+1} (elastoplastic.py)
+            import os
+            self._update_stress(p, dt, near_s, near_i, p.velocity if os.environ.get("EPV") == "new" else u_elastic)
+            t = self._tick("stress", t)
 
         self._consolidate(p, dt, x_star, x_n, surface, start, index, t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))
+
+    def _update_stress(self, p, dt, near_s, near_i, u_elastic) -> None:
+        """The elasto-plastic stress update after the correction: s, r, the plastic strain and p' of the elasto-plastic
+        particles, and (wet sand) the dilatancy's local source in u_e before the consolidation."""
+        e = self.elastoplastic
+        p.stress, p.yield_ratio, dgam, deps, p_eff = e.update(p.position, u_elastic, p.pressure, p.kind, p.material,
+                                                              p.stress, near_s, near_i, p.pore_pressure, dt)
+        p.plastic_strain = p.plastic_strain + dgam
+        mine = e.selected(p.material, p.kind)
+        p.effective_pressure = p_eff if p.effective_pressure is None else np.where(mine, p_eff, p.effective_pressure)
+        if p.pore_pressure is not None and deps.any():
+            p.pore_pressure = e.dilatancy(p.pore_pressure, deps, p.material)
 
     def _coupled_finish(self, p, dt, x_n, start, index, near_s, near_i, t) -> StepInfo:
         """Steps 2-9 of a coupled step (coupled.py: velocity, position and pressure from one system at x^n), then

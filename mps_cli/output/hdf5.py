@@ -29,6 +29,11 @@ Layout (documented in docs/user-guide/outputs.md; fields may be added, never ren
         effective_pressure (N,) Pa     p' of the mu(I) law            } (rheology.py); 0 outside the
         flow_number       (N,)         inertial number I or viscous   } granular materials
                                        number J (1e6 where p' = 0)
+        deviatoric_stress (N, dim, dim) Pa  s, the deviatoric effective stress   } only when a material is
+        yield_ratio       (N,)         r of the last return: 1 elastic, < 1    } elasto-plastic
+                                       yielded, 0 no skeleton (p' <= 0)        } (elastoplastic.py); zero
+        plastic_strain    (N,)         accumulated plastic shear strain        } outside those materials;
+        yielded           (N,) int8    1 where r < 1                           } their p' is effective_pressure
 
 With rigid bodies ([[body]], bodies.py) also::
 
@@ -69,6 +74,12 @@ BODY_SERIES = ("time", "step", "force_pressure", "force_viscous", "moment", "cen
 PILE_SERIES = ("line_force_pressure", "line_force_viscous")  # /bodies/<name> of a pile (a vertical 3D cylinder)
 STATE_FIELDS = ("density", "frozen", "neighbour_reference")
 GRANULAR_FIELDS = ("volume_fraction", "effective_pressure", "flow_number")  # granular materials only
+
+
+def elastoplastic_fields(particles: Particles) -> dict[str, np.ndarray]:
+    """The elasto-plastic state of the snapshots (module docstring): s, r, the plastic strain and the yielded flag."""
+    return {"deviatoric_stress": particles.stress, "yield_ratio": particles.yield_ratio,
+            "plastic_strain": particles.plastic_strain, "yielded": (particles.yield_ratio < 1.0).astype(np.int8)}
 
 
 def body_series(body) -> tuple[str, ...]:
@@ -147,6 +158,9 @@ class HDF5Writer:
             for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
                 if getattr(particles, k) is not None:
                     g.create_dataset(k, data=getattr(particles, k), **self.opts)
+            if particles.stress is not None:  # elasto-plastic materials (elastoplastic.py)
+                for k, v in elastoplastic_fields(particles).items():
+                    g.create_dataset(k, data=v, **self.opts)
             g.attrs["complete"] = 1
         self.count += 1
         return name

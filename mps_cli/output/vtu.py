@@ -23,7 +23,11 @@ def write_vtu(path: Path, position: np.ndarray, fields: dict[str, np.ndarray]) -
     point_data = {}
     for k, v in fields.items():
         v = np.asarray(v)
-        if v.ndim == 2 and v.shape[1] < 3:
+        if v.ndim == 3:  # a dim x dim tensor per particle: padded to 3 x 3, the 9 components ParaView reads
+            pad = np.zeros((n, 3, 3), dtype=v.dtype)
+            pad[:, : v.shape[1], : v.shape[2]] = v
+            v = pad.reshape(n, 9)
+        elif v.ndim == 2 and v.shape[1] < 3:
             pad = np.zeros((n, 3), dtype=v.dtype)
             pad[:, : v.shape[1]] = v
             v = pad

@@ -1,0 +1,326 @@
+"""Elasto-plastic effective-stress sand (``rheology.model = "elastoplastic"``; docs/rheology.md#elasto-plastic-sand).
+
+The rate laws of rheology.py tie the deviatoric stress to the strain rate, so a deposit at rest is held only by
+its particles' jiggle and creeps. Here the deviatoric effective stress s (Pa, symmetric and traceless in the
+``dimension`` directions; in 2D plane strain s_zz = 0) is state, carried per particle and written to the snapshots.
+The total stress of a sand particle is
+
+    sigma = -P I + s,        p' = Pbar - p_w - u_e          (Pa; tension positive in sigma, p' > 0 in compression)
+
+with P the pressure of the pressure equation (the mean stress), Pbar its neighbour average (rheology.py), p_w the
+hydrostatic pore water pressure below ``water_level`` (wet sand only) and u_e the excess pore pressure of
+consolidation.py (wet sand only). Per step of dt:
+
+1. **Explicit stress force** (before the viscous solve, at x^n): a_s = div(r s^n) / rho, by the MPS gradient
+   (Koshizuka & Oka 1996, eq. 11) with the corrective matrix of Khayyer & Gotoh (2011) over the fluid neighbours
+   (:func:`stress_divergence`). r is the particle's return ratio of the last step (1 inside the yield surface).
+2. **Implicit elastic increment**: the increment 2 G dt D(u^{n+1}) is taken in the existing backward-Euler viscous
+   solve (viscous.py) as a kinematic viscosity r G dt / rho added to the material's, with the central pair form of
+   the granular path (its stress is 2 nu D for a divergence-free field). Backward Euler of the elastic wave equation
+   is unconditionally stable, so the explicit limit dt < l0 / sqrt(G / rho) does not apply (an elastic wave is not
+   resolved, it is damped: the quasi-static response is what a sand deposit needs). Inside the yield surface
+   (r = 1) this is the elastic step exactly; on it, r G is the secant modulus of the last radial return, so a steady
+   plastic flow sees the viscosity R / (2 |D|) of a von Mises-type viscoplastic fluid, not the elastic one.
+3. **Stress update** (after the correction, at x^{n+1} with u^{n+1}; :func:`update_stress`): the hypoelastic law
+   with the Jaumann rate (objective: a rigid rotation turns s and does not change it; Bui et al. 2008, Int. J.
+   Numer. Anal. Meth. Geomech. 32:1537, eq. 12),
+
+       s_trial = s + dt (2 G dev D + W s - s W),      D = (L + L^T)/2,  W = (L - L^T)/2,  L = grad u,
+
+   then returned radially to the yield surface
+
+       sqrt(J2) <= R = sin(phi) p' + c cos(phi),      J2 = s:s / 2,
+
+   which is Mohr-Coulomb exactly in 2D plane strain with s_zz = 0 (sqrt(J2) is then the radius of Mohr's circle,
+   p' its centre), and in 3D the Drucker-Prager cone matched to Mohr-Coulomb in plane strain for isochoric plastic
+   flow (the match of Bui et al. 2008 with their dilatancy term set to zero: alpha = sin(phi) / 3, k = c cos(phi)).
+   Tension cut-off: where p' < -``tension_cutoff`` the skeleton carries nothing (s = 0), and so does a cohesionless
+   sand at p' <= 0 (liquefied): only the material's ``kinematic_viscosity`` (the pore water's) remains. The return
+   ratio r = R / sqrt(J2_trial) < 1 marks a yielded particle; the accumulated plastic shear strain grows by
+   (sqrt(J2_trial) - R) / G (in simple shear, the plastic part of the engineering shear strain).
+4. **Dilatancy** (wet sand with a ``dilatancy_angle`` psi): the mixture is incompressible in the pressure equation,
+   so the plastic volume change d eps_v = sin(psi) d gamma_p (plane-strain Mohr-Coulomb with the potential
+   t - p' sin psi; dilation positive) enters the excess pore pressure as the local source du_e = -E_oed d eps_v,
+   E_oed = 2 G (1 - nu) / (1 - 2 nu) the constrained modulus (dilation sucks, contraction pressurises), before the
+   consolidation's diffusion of the same step (consolidation.py), as the granular model's dilatancy does.
+
+Initial state (``initial_stress``): "k0" (default) is the geostatic state of a deposit compressed one-dimensionally
+under its own weight before t = 0, sigma'_h = K0 sigma'_v with K0 = nu / (1 - nu) (linear elasticity under lateral
+confinement), sigma'_v the buoyant (wet) or full (dry) overburden less u_e0 (consolidation.overburden_stress);
+"isotropic" starts from s = 0. The incompressible mixture cannot build the K0 state itself: with no volume change,
+gravity loading leaves s = 0, the K0 of an incompressible solid (nu = 1/2, K0 = 1). This is the "K0 procedure" of
+geotechnical finite-element codes.
+
+Kernels take arrays and scalars only (per-material parameters as arrays indexed by the particle's material) and
+write only their own particle; one code path for 2D and 3D (tensors of dimension x dimension).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .case import PORE_WATER_DENSITY, Case
+from .consolidation import overburden_stress
+from .jit import PRANGE
+from .operators import DUMMY, FLUID, _moment_add, _moment_inverse, distance2, weight
+from .rheology import current_effective_stress, velocity_gradient
+
+CORRECTION_MIN_EIGEN = 0.3  # corrective matrix where its smallest eigenvalue is at least this (rheology.py's value)
+
+
+def materials(case: Case) -> np.ndarray:
+    """(n_materials,) bool: which materials are elasto-plastic."""
+    return np.array([m.rheology.model == "elastoplastic" for m in case.materials], dtype=np.bool_)
+
+
+def active(case: Case) -> bool:
+    """True when some material is elasto-plastic (its stress state is carried, updated and written)."""
+    return bool(materials(case).any())
+
+
+def coefficient_at_rest(poisson_ratio: float) -> float:
+    """K0 = nu / (1 - nu): sigma'_h / sigma'_v of a linear elastic layer loaded by its weight under lateral
+    confinement (zero lateral strain)."""
+    return poisson_ratio / (1.0 - poisson_ratio)
+
+
+# ------------------------------------------------------------------ kernels
+@njit(cache=True, parallel=PRANGE)
+def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index, re, n0, min_eigen):
+    """(n, dim) m/s^2: div(r s) / rho at the fluid particles of elasto-plastic materials (ep[material]), zero
+    elsewhere. Per component t_ab of t = r s, the MPS gradient (d/n0) sum_j (t_j - t_i)_ab M_i^-1 r_ij w_ij / |r_ij|^2
+    over the fluid neighbours (other materials carry t = 0: water takes no deviatoric stress), M_i the moment matrix
+    of the same neighbours, kept as the identity where its smallest eigenvalue is below `min_eigen`; exact for a
+    linear stress field, one-sided at the free surface and at the walls (which are left out)."""
+    n, dim = pos.shape
+    out = np.zeros((n, dim))
+    c = dim / n0
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or not ep[k]:
+            continue
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != FLUID:
+                continue
+            r2 = distance2(pos, i, j)
+            if r2 == 0.0 or r2 >= re * re:
+                continue
+            f = c * weight(math.sqrt(r2), re) / r2
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
+            m00, m01, m02, m11, m12, m22 = _moment_add(m00, m01, m02, m11, m12, m22, f, dx, dy, dz)
+        ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
+        if not ok:
+            a00, a01, a02, a11, a12, a22 = 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
+        d0 = d1 = d2 = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != FLUID:
+                continue
+            r2 = distance2(pos, i, j)
+            if r2 == 0.0 or r2 >= re * re:
+                continue
+            f = c * weight(math.sqrt(r2), re) / r2
+            kj = material[j]
+            tj = ratio[j] if kj >= 0 and ep[kj] else 0.0
+            ti = ratio[i]
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
+            e0 = a00 * dx + a01 * dy + a02 * dz  # M^-1 r (a02 = a12 = 0 in 2D)
+            e1 = a01 * dx + a11 * dy + a12 * dz
+            e2 = a02 * dx + a12 * dy + a22 * dz
+            # (div t)_a = sum_b d t_ab / d x_b
+            d0 += f * ((tj * stress[j, 0, 0] - ti * stress[i, 0, 0]) * e0 + (tj * stress[j, 0, 1] - ti * stress[i, 0, 1]) * e1)
+            d1 += f * ((tj * stress[j, 1, 0] - ti * stress[i, 1, 0]) * e0 + (tj * stress[j, 1, 1] - ti * stress[i, 1, 1]) * e1)
+            if dim == 3:
+                d0 += f * (tj * stress[j, 0, 2] - ti * stress[i, 0, 2]) * e2
+                d1 += f * (tj * stress[j, 1, 2] - ti * stress[i, 1, 2]) * e2
+                d2 += f * ((tj * stress[j, 2, 0] - ti * stress[i, 2, 0]) * e0
+                           + (tj * stress[j, 2, 1] - ti * stress[i, 2, 1]) * e1
+                           + (tj * stress[j, 2, 2] - ti * stress[i, 2, 2]) * e2)
+        out[i, 0] = d0 / rho[k]
+        out[i, 1] = d1 / rho[k]
+        if dim == 3:
+            out[i, 2] = d2 / rho[k]
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def update_stress(stress, grad, p_eff, kind, material, ep, shear_modulus, sin_phi, cohesion_term, tension, sin_psi,
+                  dt):
+    """(s, ratio, d_gamma_p, d_eps_v): the deviatoric stress after a step of dt (s) for the fluid particles of
+    elasto-plastic materials (module docstring, 3.): the Jaumann-rate hypoelastic trial s + dt (2 G dev D + W s - s W)
+    from the velocity gradient `grad` (n, dim, dim; grad[i, a, b] = du_a/dx_b), returned radially to
+    sqrt(J2) <= sin(phi) p' + c cos(phi) (`cohesion_term` = c cos(phi), Pa), s = 0 where p' < -tension. Returns
+    the new s (n, dim, dim) Pa, the return ratio r (n,) (1 inside the surface, R / sqrt(J2_trial) on it, 0 where the
+    skeleton carries nothing), the plastic shear strain increment (sqrt(J2_trial) - R) / G (n,) and the plastic
+    volume increment sin(psi) times it (n,; dilation positive). Other particles: s = 0, r = 0, increments 0."""
+    n, dim = grad.shape[0], grad.shape[1]
+    out = np.zeros((n, dim, dim))
+    ratio = np.zeros(n)
+    dgam = np.zeros(n)
+    deps = np.zeros(n)
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or not ep[k]:
+            continue
+        g_mod = shear_modulus[k]
+        tr = 0.0
+        for a in range(dim):
+            tr += grad[i, a, a]
+        tr /= dim
+        t = np.zeros((dim, dim))
+        for a in range(dim):
+            for b in range(dim):
+                d_ab = 0.5 * (grad[i, a, b] + grad[i, b, a]) - (tr if a == b else 0.0)
+                rot = 0.0  # (W s - s W)_ab
+                for c in range(dim):
+                    w_ac = 0.5 * (grad[i, a, c] - grad[i, c, a])
+                    w_cb = 0.5 * (grad[i, c, b] - grad[i, b, c])
+                    rot += w_ac * stress[i, c, b] - stress[i, a, c] * w_cb
+                t[a, b] = stress[i, a, b] + dt * (2.0 * g_mod * d_ab + rot)
+        # keep s symmetric and traceless against round-off
+        tt = 0.0
+        for a in range(dim):
+            tt += t[a, a]
+        tt /= dim
+        j2 = 0.0
+        for a in range(dim):
+            t[a, a] -= tt
+            for b in range(a + 1, dim):
+                m = 0.5 * (t[a, b] + t[b, a])
+                t[a, b] = m
+                t[b, a] = m
+        for a in range(dim):
+            for b in range(dim):
+                j2 += 0.5 * t[a, b] * t[a, b]
+        q = math.sqrt(j2)
+        p = p_eff[i]
+        radius = 0.0 if p < -tension[k] else max(sin_phi[k] * p + cohesion_term[k], 0.0)
+        if q <= radius:
+            f = 1.0 if radius > 0.0 else 0.0
+        else:
+            f = radius / q
+            dgam[i] = (q - radius) / g_mod
+            deps[i] = sin_psi[k] * dgam[i]
+        ratio[i] = f
+        for a in range(dim):
+            for b in range(dim):
+                out[i, a, b] = f * t[a, b]
+    return out, ratio, dgam, deps
+
+
+# ------------------------------------------------------------------ the model
+class ElastoPlastic:
+    """The elasto-plastic materials of a case: their per-material parameters and the three calls of a step
+    (:meth:`viscosity` and :meth:`acceleration` before the viscous solve, :meth:`update` after the correction)."""
+
+    def __init__(self, case: Case, re: float, n0: float):
+        mats = case.materials
+        self.ep = materials(case)
+        self.dim = case.dimension
+        self.l0 = case.spacing
+        self.re, self.n0 = re, n0
+        g = math.sqrt(sum(x * x for x in case.gravity))
+        self.g = g
+        r = [m.rheology if m.rheology.model == "elastoplastic" else None for m in mats]
+
+        def per(fn, default=0.0):
+            return np.array([fn(x) if x is not None else default for x in r], dtype=np.float64)
+        self.shear_modulus = per(lambda x: x.shear_modulus, 1.0)  # G, Pa
+        self.poisson = per(lambda x: x.poisson_ratio)
+        self.sin_phi = per(lambda x: math.sin(math.radians(x.friction_angle)))
+        self.cohesion_term = per(lambda x: x.cohesion * math.cos(math.radians(x.friction_angle)))  # c cos(phi), Pa
+        self.tension = per(lambda x: x.tension_cutoff)  # Pa
+        self.sin_psi = per(lambda x: math.sin(math.radians(x.dilatancy_angle)))
+        self.wet = np.array([x is not None and x.pore_fluid == "water" for x in r])
+        self.level = per(lambda x: x.water_level if x.water_level is not None else 0.0)  # m
+        self.rho = np.array([m.density for m in mats])
+        self.nu = np.array([m.kinematic_viscosity for m in mats])
+        self.k0 = np.array([coefficient_at_rest(p) for p in self.poisson])
+        nu_p = self.poisson
+        self.constrained_modulus = 2.0 * self.shear_modulus * (1.0 - nu_p) / (1.0 - 2.0 * nu_p)  # E_oed, Pa
+        self.isotropic = np.array([x is not None and x.initial_stress == "isotropic" for x in r])
+
+    def selected(self, material, kind) -> np.ndarray:
+        """(n,) bool: the fluid particles of the elasto-plastic materials."""
+        return (material >= 0) & (kind == FLUID) & self.ep[np.maximum(material, 0)]
+
+    # ---------------------------------------------------------------- state at t = 0
+    def initial_state(self, pos, material, kind, pore_pressure=None):
+        """(s (n, dim, dim) Pa, ratio (n,), p' (n,) Pa) at t = 0: the K0 state of the module docstring (or s = 0 for
+        initial_stress = "isotropic"), returned to the yield surface where K0 lies outside it."""
+        n, dim = pos.shape
+        wet_w = np.where(self.wet, PORE_WATER_DENSITY, 0.0)
+        weight_ = (self.rho - wet_w) * self.g  # N/m^3
+        sv = overburden_stress(pos, material, kind, self.ep, weight_, self.l0)
+        if pore_pressure is not None:
+            k = np.maximum(material, 0)
+            sv = np.where(self.wet[k], np.maximum(sv - pore_pressure, 0.0), sv)
+        k = np.maximum(material, 0)
+        sel = (material >= 0) & (kind == FLUID) & self.ep[k]
+        sh = self.k0[k] * sv
+        diff = np.where(sel & ~self.isotropic[k], sv - sh, 0.0)  # sigma'_v - sigma'_h >= 0
+        s = np.zeros((n, dim, dim))
+        for a in range(dim - 1):
+            s[:, a, a] = diff / dim
+        s[:, dim - 1, dim - 1] = -diff * (dim - 1) / dim
+        p_eff = np.where(sel, (sv + (dim - 1) * sh) / dim, 0.0)
+        zero = np.zeros((n, dim, dim))
+        s, ratio, _, _ = update_stress(s, zero, p_eff, kind, material, self.ep, self.shear_modulus, self.sin_phi,
+                                       self.cohesion_term, self.tension, self.sin_psi, 0.0)
+        return s, ratio, p_eff
+
+    # ---------------------------------------------------------------- the step
+    def viscosity(self, material, kind, ratio, dt) -> tuple[np.ndarray, np.ndarray]:
+        """(nu, marker): the kinematic viscosity (m^2/s) of the viscous solve for the elasto-plastic particles,
+        nu + r G dt / rho (module docstring, 2.), and (n,) 1.0 at those particles (0 elsewhere) that selects the
+        central pair form (viscous._pair). The caller keeps every other particle's viscosity."""
+        k = np.maximum(material, 0)
+        sel = (material >= 0) & (kind == FLUID) & self.ep[k]
+        nu = np.where(sel, self.nu[k] + ratio * self.shear_modulus[k] * dt / self.rho[k], 0.0)
+        return nu, sel.astype(np.float64)
+
+    def acceleration(self, pos, stress, ratio, kind, material, start, index) -> np.ndarray:
+        """(n, dim) m/s^2: div(r s) / rho (:func:`stress_divergence`) at x^n."""
+        return stress_divergence(pos, stress, ratio, kind, self.ep, material, self.rho, start, index, self.re,
+                                 self.n0, CORRECTION_MIN_EIGEN)
+
+    def effective_pressure(self, pos, pressure, kind, material, start, index, pore_pressure) -> np.ndarray:
+        """(n,) Pa: p' = Pbar + rho_top |g| l0 / 2 - p_w - u_e for elasto-plastic particles, 0 elsewhere. Pbar: the
+        neighbour-averaged pressure (rheology.current_effective_stress); rho_top |g| l0 / 2 the weight of the half
+        spacing over the free-surface particles' centres, where P = 0 (rho_top: the water's for wet sand, the sand's
+        for dry; as rheology.Rheology.granular_stress); p_w = rho_w |g| max(water_level - z, 0) and u_e for wet
+        sand only."""
+        n, dim = pos.shape
+        k = np.maximum(material, 0)
+        pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, np.zeros(n), 0.0)
+        rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
+        depth = np.maximum(self.level[k] - pos[:, dim - 1], 0.0)
+        out = pbar + 0.5 * self.l0 * self.g * rho_top - np.where(self.wet[k], PORE_WATER_DENSITY * self.g * depth, 0.0)
+        if pore_pressure is not None:
+            out = out - np.where(self.wet[k], pore_pressure, 0.0)
+        sel = (material >= 0) & (kind == FLUID) & self.ep[k]
+        return np.where(sel, out, 0.0)
+
+    def update(self, pos, vel, pressure, kind, material, stress, start, index, pore_pressure, dt):
+        """(s, ratio, d_gamma_p, d_eps_v, p'): the stress update of the module docstring (3.) with u^{n+1} at
+        x^{n+1} and the step's pressure; `start`, `index` a neighbour list at the gradient radius or beyond."""
+        p_eff = self.effective_pressure(pos, pressure, kind, material, start, index, pore_pressure)
+        grad = velocity_gradient(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
+        s, ratio, dgam, deps = update_stress(stress, grad, p_eff, kind, material, self.ep, self.shear_modulus,
+                                             self.sin_phi, self.cohesion_term, self.tension, self.sin_psi, dt)
+        return s, ratio, dgam, deps, p_eff
+
+    def dilatancy(self, u, deps, material) -> np.ndarray:
+        """u_e - E_oed d_eps_v (Pa) at the wet elasto-plastic particles (module docstring, 4.); `u` elsewhere."""
+        k = np.maximum(material, 0)
+        sel = (material >= 0) & self.ep[k] & self.wet[k]
+        return np.where(sel, u - self.constrained_modulus[k] * deps, u)
