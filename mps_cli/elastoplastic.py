@@ -12,20 +12,29 @@ hydrostatic pore water pressure below ``water_level`` (wet sand only) and u_e th
 consolidation.py (wet sand only). Per step of dt:
 
 1. **Explicit stress force** (before the viscous solve, at x^n): a_s = div(r s^n) / rho, by the MPS gradient
-   (Koshizuka & Oka 1996, eq. 11) with the corrective matrix of Khayyer & Gotoh (2011) over the fluid neighbours
-   (:func:`stress_divergence`). r is the particle's return ratio of the last step (1 inside the yield surface).
-2. **Implicit elastic increment**: the increment 2 G dt D(u^{n+1}) is taken in the existing backward-Euler viscous
+   (Koshizuka & Oka 1996, eq. 11) with the corrective matrix of Khayyer & Gotoh (2011), the neighbours and the
+   correction policy of the pressure gradient, the walls holding the stress of the sand next to them
+   (:func:`stress_divergence`, :func:`wall_stress`). r is the particle's return ratio of the last step (1 inside
+   the yield surface), and u^n + dt a_s replaces u^n in the viscous solve.
+2. **Implicit elastic increment**: the increment 2 G dt D(u) of the solved velocity u is taken in the existing backward-Euler viscous
    solve (viscous.py) as a kinematic viscosity r G dt / rho added to the material's, with the central pair form of
    the granular path (its stress is 2 nu D for a divergence-free field). Backward Euler of the elastic wave equation
    is unconditionally stable, so the explicit limit dt < l0 / sqrt(G / rho) does not apply (an elastic wave is not
    resolved, it is damped: the quasi-static response is what a sand deposit needs). Inside the yield surface
    (r = 1) this is the elastic step exactly; on it, r G is the secant modulus of the last radial return, so a steady
    plastic flow sees the viscosity R / (2 |D|) of a von Mises-type viscoplastic fluid, not the elastic one.
-3. **Stress update** (after the correction, at x^{n+1} with u^{n+1}; :func:`update_stress`): the hypoelastic law
-   with the Jaumann rate (objective: a rigid rotation turns s and does not change it; Bui et al. 2008, Int. J.
+3. **Stress update** (after the correction, at x^{n+1}; :func:`trial_increment`, :func:`return_map`): the
+   hypoelastic law with the Jaumann rate (objective: a rigid rotation turns s and does not change it; Bui et al. 2008, Int. J.
    Numer. Anal. Meth. Geomech. 32:1537, eq. 12),
 
        s_trial = s + dt (2 G dev D + W s - s W),      D = (L + L^T)/2,  W = (L - L^T)/2,  L = grad u,
+
+   with u the velocity of the viscous solve of 2 (the one its elastic increment was taken with; with
+   solver.viscous_pressure = "previous" the solved velocity before the last step's pressure gradient is taken off
+   again), not u^{n+1}: the two differ by the projection's correction dt grad(P^{n+1} - P^n) / rho, the particle-scale
+   pressure noise. Integrated into s, that noise is rectified (the velocity gradient of jiggling particles has a
+   mean): on cases/elastoplastic_at_rest.toml the block's K went from 0.43 to 0.75 in 2 s with u^{n+1} and stays
+   within 4% of K0 with the solve's velocity (docs/validation/elastoplastic.md),
 
    then returned radially to the yield surface
 
@@ -89,12 +98,18 @@ def coefficient_at_rest(poisson_ratio: float) -> float:
 
 # ------------------------------------------------------------------ kernels
 @njit(cache=True, parallel=PRANGE)
-def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index, re, n0, min_eigen):
-    """(n, dim) m/s^2: div(r s) / rho at the fluid particles of elasto-plastic materials (ep[material]), zero
-    elsewhere. Per component t_ab of t = r s, the MPS gradient (d/n0) sum_j (t_j - t_i)_ab M_i^-1 r_ij w_ij / |r_ij|^2
-    over the fluid neighbours (other materials carry t = 0: water takes no deviatoric stress), M_i the moment matrix
-    of the same neighbours, kept as the identity where its smallest eigenvalue is below `min_eigen`; exact for a
-    linear stress field, one-sided at the free surface and at the walls (which are left out)."""
+def stress_divergence(pos, t, kind, ep, material, rho, surface, start, index, re, n0, min_eigen):
+    """(n, dim) m/s^2: div(t) / rho at the fluid particles of elasto-plastic materials (ep[material]), zero elsewhere;
+    t (n, dim, dim) Pa the carried stress r s (:func:`wall_stress`: walls hold that of the sand next to them, other
+    materials zero, as water takes no deviatoric stress). Per component, the MPS gradient
+    (d/n0) sum_j (t_j - t_i)_ab (M_i^-1 r_ij)_b w_ij / |r_ij|^2 over the fluid and wall neighbours (dummies left out),
+    M_i the moment matrix of the same neighbours, kept as the identity where its smallest eigenvalue is below
+    `min_eigen` and at the free-surface particles (`surface`). These are the neighbours and the correction policy of
+    the pressure gradient (operators.pressure_acceleration), so that the total stress -P I + s is differentiated
+    by one operator, and a deposit at rest balances its weight with the same total stress as a liquid. Measured on
+    cases/elastoplastic_at_rest.toml (docs/validation/elastoplastic.md): with the walls left out, the ring of
+    particles 2-3 l0 from the walls left the K0 state within 0.1 s (the wall pressure then carries -s_n at the
+    wall, a kink the pressure gradient reads as a force), and the block's K went from 0.43 to 1 in 1 s."""
     n, dim = pos.shape
     out = np.zeros((n, dim))
     c = dim / n0
@@ -105,7 +120,7 @@ def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index,
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
-            if kind[j] != FLUID:
+            if kind[j] == DUMMY:
                 continue
             r2 = distance2(pos, i, j)
             if r2 == 0.0 or r2 >= re * re:
@@ -116,20 +131,17 @@ def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index,
             dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
             m00, m01, m02, m11, m12, m22 = _moment_add(m00, m01, m02, m11, m12, m22, f, dx, dy, dz)
         ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
-        if not ok:
+        if not ok or surface[i]:
             a00, a01, a02, a11, a12, a22 = 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
         d0 = d1 = d2 = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
-            if kind[j] != FLUID:
+            if kind[j] == DUMMY:
                 continue
             r2 = distance2(pos, i, j)
             if r2 == 0.0 or r2 >= re * re:
                 continue
             f = c * weight(math.sqrt(r2), re) / r2
-            kj = material[j]
-            tj = ratio[j] if kj >= 0 and ep[kj] else 0.0
-            ti = ratio[i]
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
             dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
@@ -137,14 +149,13 @@ def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index,
             e1 = a01 * dx + a11 * dy + a12 * dz
             e2 = a02 * dx + a12 * dy + a22 * dz
             # (div t)_a = sum_b d t_ab / d x_b
-            d0 += f * ((tj * stress[j, 0, 0] - ti * stress[i, 0, 0]) * e0 + (tj * stress[j, 0, 1] - ti * stress[i, 0, 1]) * e1)
-            d1 += f * ((tj * stress[j, 1, 0] - ti * stress[i, 1, 0]) * e0 + (tj * stress[j, 1, 1] - ti * stress[i, 1, 1]) * e1)
+            d0 += f * ((t[j, 0, 0] - t[i, 0, 0]) * e0 + (t[j, 0, 1] - t[i, 0, 1]) * e1)
+            d1 += f * ((t[j, 1, 0] - t[i, 1, 0]) * e0 + (t[j, 1, 1] - t[i, 1, 1]) * e1)
             if dim == 3:
-                d0 += f * (tj * stress[j, 0, 2] - ti * stress[i, 0, 2]) * e2
-                d1 += f * (tj * stress[j, 1, 2] - ti * stress[i, 1, 2]) * e2
-                d2 += f * ((tj * stress[j, 2, 0] - ti * stress[i, 2, 0]) * e0
-                           + (tj * stress[j, 2, 1] - ti * stress[i, 2, 1]) * e1
-                           + (tj * stress[j, 2, 2] - ti * stress[i, 2, 2]) * e2)
+                d0 += f * (t[j, 0, 2] - t[i, 0, 2]) * e2
+                d1 += f * (t[j, 1, 2] - t[i, 1, 2]) * e2
+                d2 += f * ((t[j, 2, 0] - t[i, 2, 0]) * e0 + (t[j, 2, 1] - t[i, 2, 1]) * e1
+                           + (t[j, 2, 2] - t[i, 2, 2]) * e2)
         out[i, 0] = d0 / rho[k]
         out[i, 1] = d1 / rho[k]
         if dim == 3:
@@ -153,30 +164,20 @@ def stress_divergence(pos, stress, ratio, kind, ep, material, rho, start, index,
 
 
 @njit(cache=True, parallel=PRANGE)
-def update_stress(stress, grad, p_eff, kind, material, ep, shear_modulus, sin_phi, cohesion_term, tension, sin_psi,
-                  dt):
-    """(s, ratio, d_gamma_p, d_eps_v): the deviatoric stress after a step of dt (s) for the fluid particles of
-    elasto-plastic materials (module docstring, 3.): the Jaumann-rate hypoelastic trial s + dt (2 G dev D + W s - s W)
-    from the velocity gradient `grad` (n, dim, dim; grad[i, a, b] = du_a/dx_b), returned radially to
-    sqrt(J2) <= sin(phi) p' + c cos(phi) (`cohesion_term` = c cos(phi), Pa), s = 0 where p' < -tension. Returns
-    the new s (n, dim, dim) Pa, the return ratio r (n,) (1 inside the surface, R / sqrt(J2_trial) on it, 0 where the
-    skeleton carries nothing), the plastic shear strain increment (sqrt(J2_trial) - R) / G (n,) and the plastic
-    volume increment sin(psi) times it (n,; dilation positive). Other particles: s = 0, r = 0, increments 0."""
+def trial_increment(stress, grad, kind, material, ep, shear_modulus, dt):
+    """(n, dim, dim) Pa: the hypoelastic trial increment dt (2 G dev D + W s - s W) (module docstring, 3.) of the fluid
+    particles of elasto-plastic materials from the velocity gradient `grad` (grad[i, a, b] = du_a/dx_b), zero
+    elsewhere; D = (L + L^T)/2, W = (L - L^T)/2, dev over the `dimension` directions."""
     n, dim = grad.shape[0], grad.shape[1]
     out = np.zeros((n, dim, dim))
-    ratio = np.zeros(n)
-    dgam = np.zeros(n)
-    deps = np.zeros(n)
     for i in prange(n):
         k = material[i]
         if kind[i] != FLUID or k < 0 or not ep[k]:
             continue
-        g_mod = shear_modulus[k]
         tr = 0.0
         for a in range(dim):
             tr += grad[i, a, a]
         tr /= dim
-        t = np.zeros((dim, dim))
         for a in range(dim):
             for b in range(dim):
                 d_ab = 0.5 * (grad[i, a, b] + grad[i, b, a]) - (tr if a == b else 0.0)
@@ -185,19 +186,36 @@ def update_stress(stress, grad, p_eff, kind, material, ep, shear_modulus, sin_ph
                     w_ac = 0.5 * (grad[i, a, c] - grad[i, c, a])
                     w_cb = 0.5 * (grad[i, c, b] - grad[i, b, c])
                     rot += w_ac * stress[i, c, b] - stress[i, a, c] * w_cb
-                t[a, b] = stress[i, a, b] + dt * (2.0 * g_mod * d_ab + rot)
-        # keep s symmetric and traceless against round-off
+                out[i, a, b] = dt * (2.0 * shear_modulus[k] * d_ab + rot)
+    return out
+
+
+@njit(cache=True, parallel=PRANGE)
+def return_map(trial, p_eff, kind, material, ep, shear_modulus, sin_phi, cohesion_term, tension, sin_psi):
+    """(s, ratio, d_gamma_p, d_eps_v): the trial deviatoric stress (n, dim, dim) Pa made symmetric and traceless and
+    returned radially to sqrt(J2) <= sin(phi) p' + c cos(phi) (`cohesion_term` = c cos(phi), Pa), s = 0 where
+    p' < -tension (module docstring, 3.), for the fluid particles of elasto-plastic materials. Returns the new s,
+    the return ratio r (n,) (1 inside the surface, R / sqrt(J2_trial) on it, 0 where the skeleton carries nothing),
+    the plastic shear strain increment (sqrt(J2_trial) - R) / G (n,) and the plastic volume increment sin(psi) times
+    it (n,; dilation positive). Other particles: s = 0, r = 0, increments 0."""
+    n, dim = trial.shape[0], trial.shape[1]
+    out = np.zeros((n, dim, dim))
+    ratio = np.zeros(n)
+    dgam = np.zeros(n)
+    deps = np.zeros(n)
+    for i in prange(n):
+        k = material[i]
+        if kind[i] != FLUID or k < 0 or not ep[k]:
+            continue
+        t = np.zeros((dim, dim))
         tt = 0.0
         for a in range(dim):
-            tt += t[a, a]
+            tt += trial[i, a, a]
         tt /= dim
-        j2 = 0.0
         for a in range(dim):
-            t[a, a] -= tt
-            for b in range(a + 1, dim):
-                m = 0.5 * (t[a, b] + t[b, a])
-                t[a, b] = m
-                t[b, a] = m
+            for b in range(dim):
+                t[a, b] = 0.5 * (trial[i, a, b] + trial[i, b, a]) - (tt if a == b else 0.0)
+        j2 = 0.0
         for a in range(dim):
             for b in range(dim):
                 j2 += 0.5 * t[a, b] * t[a, b]
@@ -208,13 +226,52 @@ def update_stress(stress, grad, p_eff, kind, material, ep, shear_modulus, sin_ph
             f = 1.0 if radius > 0.0 else 0.0
         else:
             f = radius / q
-            dgam[i] = (q - radius) / g_mod
+            dgam[i] = (q - radius) / shear_modulus[k]
             deps[i] = sin_psi[k] * dgam[i]
         ratio[i] = f
         for a in range(dim):
             for b in range(dim):
                 out[i, a, b] = f * t[a, b]
     return out, ratio, dgam, deps
+
+
+@njit(cache=True, parallel=PRANGE)
+def wall_stress(pos, stress, ratio, kind, material, ep, start, index, re):
+    """(n, dim, dim) Pa: the deviatoric stress r s carried by the elasto-plastic fluid particles, and for wall
+    (pressure-row) particles the w-weighted mean of r s over their elasto-plastic fluid neighbours within re (zero
+    with none), which the stress divergence reads like the wall pressure of the pressure equation, so that the total
+    stress -P I + s runs on into the walls instead of jumping by s at them."""
+    n, dim = pos.shape
+    out = np.zeros((n, dim, dim))
+    for i in prange(n):
+        k = material[i]
+        if kind[i] == FLUID:
+            if k >= 0 and ep[k]:
+                for a in range(dim):
+                    for b in range(dim):
+                        out[i, a, b] = ratio[i] * stress[i, a, b]
+            continue
+        if kind[i] == DUMMY:
+            continue
+        sw = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            kj = material[j]
+            if kind[j] != FLUID or kj < 0 or not ep[kj]:
+                continue
+            r2 = distance2(pos, i, j)
+            if r2 == 0.0 or r2 >= re * re:
+                continue
+            w = weight(math.sqrt(r2), re)
+            sw += w
+            for a in range(dim):
+                for b in range(dim):
+                    out[i, a, b] += w * ratio[j] * stress[j, a, b]
+        if sw > 0.0:
+            for a in range(dim):
+                for b in range(dim):
+                    out[i, a, b] /= sw
+    return out
 
 
 # ------------------------------------------------------------------ the model
@@ -273,9 +330,8 @@ class ElastoPlastic:
             s[:, a, a] = diff / dim
         s[:, dim - 1, dim - 1] = -diff * (dim - 1) / dim
         p_eff = np.where(sel, (sv + (dim - 1) * sh) / dim, 0.0)
-        zero = np.zeros((n, dim, dim))
-        s, ratio, _, _ = update_stress(s, zero, p_eff, kind, material, self.ep, self.shear_modulus, self.sin_phi,
-                                       self.cohesion_term, self.tension, self.sin_psi, 0.0)
+        s, ratio, _, _ = return_map(s, p_eff, kind, material, self.ep, self.shear_modulus, self.sin_phi,
+                                    self.cohesion_term, self.tension, self.sin_psi)
         return s, ratio, p_eff
 
     # ---------------------------------------------------------------- the step
@@ -288,10 +344,11 @@ class ElastoPlastic:
         nu = np.where(sel, self.nu[k] + ratio * self.shear_modulus[k] * dt / self.rho[k], 0.0)
         return nu, sel.astype(np.float64)
 
-    def acceleration(self, pos, stress, ratio, kind, material, start, index) -> np.ndarray:
-        """(n, dim) m/s^2: div(r s) / rho (:func:`stress_divergence`) at x^n."""
-        return stress_divergence(pos, stress, ratio, kind, self.ep, material, self.rho, start, index, self.re,
-                                 self.n0, CORRECTION_MIN_EIGEN)
+    def acceleration(self, pos, stress, ratio, kind, material, surface, start, index) -> np.ndarray:
+        """(n, dim) m/s^2: div(r s) / rho (:func:`stress_divergence`) at x^n, `surface` the free-surface flags."""
+        t = wall_stress(pos, stress, ratio, kind, material, self.ep, start, index, self.re)
+        return stress_divergence(pos, t, kind, self.ep, material, self.rho, surface, start, index, self.re, self.n0,
+                                 CORRECTION_MIN_EIGEN)
 
     def effective_pressure(self, pos, pressure, kind, material, start, index, pore_pressure) -> np.ndarray:
         """(n,) Pa: p' = Pbar + rho_top |g| l0 / 2 - p_w - u_e for elasto-plastic particles, 0 elsewhere. Pbar: the
@@ -315,8 +372,9 @@ class ElastoPlastic:
         x^{n+1} and the step's pressure; `start`, `index` a neighbour list at the gradient radius or beyond."""
         p_eff = self.effective_pressure(pos, pressure, kind, material, start, index, pore_pressure)
         grad = velocity_gradient(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
-        s, ratio, dgam, deps = update_stress(stress, grad, p_eff, kind, material, self.ep, self.shear_modulus,
-                                             self.sin_phi, self.cohesion_term, self.tension, self.sin_psi, dt)
+        ds = trial_increment(stress, grad, kind, material, self.ep, self.shear_modulus, dt)
+        s, ratio, dgam, deps = return_map(stress + ds, p_eff, kind, material, self.ep, self.shear_modulus,
+                                          self.sin_phi, self.cohesion_term, self.tension, self.sin_psi)
         return s, ratio, dgam, deps, p_eff
 
     def dilatancy(self, u, deps, material) -> np.ndarray:

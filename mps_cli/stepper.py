@@ -280,7 +280,7 @@ class Stepper:
             p.viscosity = np.where(plastic, nu_ep, p.viscosity)
             marker = marker_ep if marker is None else np.where(plastic, 1.0, marker)
             vel_n = p.velocity + dt * self.elastoplastic.acceleration(p.position, p.stress, p.yield_ratio, p.kind,
-                                                                      p.material, near_s, near_i)
+                                                                      p.material, p.free_surface, near_s, near_i)
         if self.coupled is not None:  # 2-9: velocity and pressure from one system at x^n (coupled.py)
             return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t)
         if self.viscous is None:
@@ -365,8 +365,7 @@ class Stepper:
             bodies.end_step(p)
             t = self._tick("bodies", t)
         if self.elastoplastic is not None:  # the stress update with u^{n+1} at x^{n+1} (elastoplastic.py)
-            import os
-            self._update_stress(p, dt, near_s, near_i, p.velocity if os.environ.get("EPV") == "new" else u_elastic)
+            self._update_stress(p, dt, near_s, near_i, u_elastic)
             t = self._tick("stress", t)
 
         self._consolidate(p, dt, x_star, x_n, surface, start, index, t)
