@@ -80,6 +80,7 @@ class Rheology:
     dilatancy_angle: float | None = None  # psi, degrees
     tension_cutoff: float | None = None  # Pa: s = 0 where p' < -tension_cutoff
     initial_stress: str | None = None  # "k0" | "isotropic"
+    pressure_filter: float | None = None  # T_p, s: p' of the yield low-pass filtered over ~T_p (0: off)
 
     @property
     def liquefied(self) -> bool:
@@ -580,6 +581,9 @@ RHEOLOGY_KEYS = {
                            "d gamma_p); 0: isochoric"),
     "tension_cutoff": Key("float", 0.0, non_negative, unit="Pa", doc="elastoplastic: the skeleton carries no "
                           "deviatoric stress where p' < -tension_cutoff"),
+    "pressure_filter": Key("float", 0.03, non_negative, unit="s", doc="elastoplastic: T_p, the yield takes p' "
+                           "low-pass filtered along the particle's path over ~T_p (the MPS pressure jumps from step to "
+                           "step; elastoplastic.py); 0: the step's p'"),
     "initial_stress": Key("choice", "k0", choices=("k0", "isotropic"),
                           doc="elastoplastic: the stress at t = 0, the geostatic K0 = nu / (1 - nu) state of a "
                               "deposit (the K0 procedure) or isotropic (s = 0)"),
@@ -597,7 +601,7 @@ GRANULAR_KEYS = ("friction_angle", "limit_friction_angle", "reference_number", "
 GRANULAR_WET_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure", "water_level",
                      "constrained_modulus", "overburden_response")  # granular: only with pore_fluid = "water"
 ELASTOPLASTIC_KEYS = ("shear_modulus", "poisson_ratio", "friction_angle", "cohesion", "dilatancy_angle",
-                      "tension_cutoff", "initial_stress", "pore_fluid", "water_level", "consolidation_coefficient",
+                      "tension_cutoff", "initial_stress", "pressure_filter", "pore_fluid", "water_level", "consolidation_coefficient",
                       "initial_pore_pressure_ratio", "initial_pore_pressure", "overburden_response")
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY,
               "granular": GRANULAR_KEYS, "elastoplastic": ELASTOPLASTIC_KEYS}
@@ -875,9 +879,6 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     if plastic and sv["viscosity_average"] != "harmonic":
         ctx.fail("solver.viscosity_average", f"the elastoplastic material {plastic[0]!r} needs \"harmonic\" (its "
                  "elastic increment takes the central pair form of viscous.py)")
-    if plastic and sv["viscous_pressure"] == "coupled":
-        ctx.fail("solver.viscous_pressure", f"\"coupled\" does not support the elastoplastic material "
-                 f"{plastic[0]!r} yet; allowed with it: \"previous\", \"incremental\", \"none\"")
     if sv["viscosity_scheme"] is None:
         sv["viscosity_scheme"] = "implicit" if yielding else "explicit"
     elif yielding and sv["viscosity_scheme"] == "explicit":

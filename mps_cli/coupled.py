@@ -156,10 +156,12 @@ class CoupledStep:
         self.beta = solver.coupled_stabilization
         self.residual = 0.0  # relative residual of the last solve
 
-    def step(self, p, dt, start, index, near_s, near_i):
+    def step(self, p, dt, start, index, near_s, near_i, velocity=None, marker=None):
         """(u^{n+1} (n, dim) m/s, x^{n+1} (n, dim) m, P^{n+1} (n,) Pa, n^n (n,), free surface (n,)) from the
         particles `p` at x^n, u^n (their viscosity already updated), with the neighbour lists at x^n (`start`,
-        `index` at re_lap; `near_s`, `near_i` at re_n)."""
+        `index` at re_lap; `near_s`, `near_i` at re_n). `velocity`: u^n in the momentum rows if not p.velocity
+        (elasto-plastic sand: u^n + dt div(r s)/rho); `marker`: the central-pair marker of viscous._pair if not
+        p.effective_pressure (elastoplastic.py)."""
         c, s = self.c, self.s
         dim, n = p.dim, p.n
         nd, count = op.number_density(p.position, near_s, near_i, c.re_n)
@@ -167,10 +169,11 @@ class CoupledStep:
                                    s.neighbor_count_threshold)
         v = self.viscous
         if v.coupled:  # granular pairs: the components coupled, unknown r dim + d (viscous.py)
-            A, rhs, rows, known = v.coupled_system(p.position, p.velocity, p.kind, p.viscosity, p.density, start,
-                                                   index, self.gravity, dt, None, p.effective_pressure)
+            A, rhs, rows, known = v.coupled_system(p.position, p.velocity if velocity is None else velocity, p.kind,
+                                                   p.viscosity, p.density, start, index, self.gravity, dt, None,
+                                                   p.effective_pressure if marker is None else marker)
         else:  # one matrix for every component: kron(A, I) orders the unknowns r dim + d as well
-            A1, rhs1, rows, known = v.system(p.position, p.velocity, p.kind, p.viscosity, p.density, start, index,
+            A1, rhs1, rows, known = v.system(p.position, p.velocity if velocity is None else velocity, p.kind, p.viscosity, p.density, start, index,
                                              self.gravity, dt)
             A, rhs = sp.kron(A1, sp.identity(dim), format="csr"), rhs1.reshape(-1)
         m = rows.size

@@ -53,6 +53,14 @@ consolidation.py (wet sand only). Per step of dt:
    E_oed = 2 G (1 - nu) / (1 - 2 nu) the constrained modulus (dilation sucks, contraction pressurises), before the
    consolidation's diffusion of the same step (consolidation.py), as the granular model's dilatancy does.
 
+Filtered p' (``pressure_filter`` T_p > 0, s): the yield radius takes p' low-pass filtered along each particle's
+path, p'_f += (1 - exp(-dt / T_p)) (p' - p'_f), starting from the initial state's p'. p' of wet sand is the small
+difference of the total pressure and the pore water's, and the MPS pressure level jumps from step to step: in the
+drained slope (cases/elastoplastic_drained_slope.toml at l0 = 1 cm) the deep water's pressure read 0.77-1.44 of
+hydrostatic at single snapshots and the sand's median p' went negative at some, so a particle's strength
+flickered to zero and the deposit crept (docs/validation/elastoplastic.md). Filtered, a step's spike moves p'_f by
+dt / T_p of itself; a deposit's effective stress, which changes over the time of its flow, follows within T_p.
+
 Initial state (``initial_stress``): "k0" (default) is the geostatic state of a deposit compressed one-dimensionally
 under its own weight before t = 0, sigma'_h = K0 sigma'_v with K0 = nu / (1 - nu) (linear elasticity under lateral
 confinement), sigma'_v the buoyant (wet) or full (dry) overburden less u_e0 (consolidation.overburden_stress);
@@ -304,6 +312,7 @@ class ElastoPlastic:
         self.k0 = np.array([coefficient_at_rest(p) for p in self.poisson])
         nu_p = self.poisson
         self.constrained_modulus = 2.0 * self.shear_modulus * (1.0 - nu_p) / (1.0 - 2.0 * nu_p)  # E_oed, Pa
+        self.pressure_filter = per(lambda x: x.pressure_filter)  # s, T_p (0: off)
         self.isotropic = np.array([x is not None and x.initial_stress == "isotropic" for x in r])
 
     def selected(self, material, kind) -> np.ndarray:
@@ -367,10 +376,16 @@ class ElastoPlastic:
         sel = (material >= 0) & (kind == FLUID) & self.ep[k]
         return np.where(sel, out, 0.0)
 
-    def update(self, pos, vel, pressure, kind, material, stress, start, index, pore_pressure, dt):
-        """(s, ratio, d_gamma_p, d_eps_v, p'): the stress update of the module docstring (3.) with u^{n+1} at
-        x^{n+1} and the step's pressure; `start`, `index` a neighbour list at the gradient radius or beyond."""
-        p_eff = self.effective_pressure(pos, pressure, kind, material, start, index, pore_pressure)
+    def update(self, pos, vel, pressure, kind, material, stress, start, index, pore_pressure, dt, p_prev):
+        """(s, ratio, d_gamma_p, d_eps_v, p'): the stress update of the module docstring (3.) with the velocity `vel`
+        at x^{n+1} and the step's pressure; `start`, `index` a neighbour list at the gradient radius or beyond; p' the
+        low-pass filtered :meth:`effective_pressure` (module docstring, "Filtered p'"), from `p_prev` (the last
+        step's, Pa)."""
+        p_now = self.effective_pressure(pos, pressure, kind, material, start, index, pore_pressure)
+        k = np.maximum(material, 0)
+        gain = np.where(self.pressure_filter[k] > 0.0, -np.expm1(-dt / np.maximum(self.pressure_filter[k], 1e-300)),
+                        1.0)
+        p_eff = np.where(self.selected(material, kind), p_prev + gain * (p_now - p_prev), 0.0)
         grad = velocity_gradient(pos, vel, kind, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
         ds = trial_increment(stress, grad, kind, material, self.ep, self.shear_modulus, dt)
         s, ratio, dgam, deps = return_map(stress + ds, p_eff, kind, material, self.ep, self.shear_modulus,

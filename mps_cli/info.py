@@ -147,6 +147,20 @@ def case_info(case: Case) -> str:
                         + (f", E_oed = {r.constrained_modulus:g} Pa" if r.constrained_modulus else "")
                         + (", u_e follows the overburden (undrained)" if r.overburden_response == "undrained" else ""))
             lines.append("    " + line)
+        if r.elastoplastic:
+            k0 = r.poisson_ratio / (1.0 - r.poisson_ratio)
+            lines.append(f"    elastoplastic: G = {r.shear_modulus:g} Pa, nu = {r.poisson_ratio:g}; Mohr-Coulomb phi = "
+                         f"{r.friction_angle:g} deg, c = {r.cohesion:g} Pa, psi = {r.dilatancy_angle:g} deg, tension "
+                         f"cut-off {r.tension_cutoff:g} Pa; p' filtered over {r.pressure_filter:g} s; initial stress "
+                         + (f"K0 = {k0:.3g}" if r.initial_stress == "k0" else "isotropic")
+                         + " (elastic increment in the implicit viscous solve)")
+            if r.pore_pressure:
+                lines.append(f"    pore water below {r.water_level:g} m: c_v = {r.consolidation_coefficient:g} m^2/s, "
+                             f"initial pore pressure {r.initial_pore_pressure} x {r.initial_pore_pressure_ratio:g}"
+                             + (", u_e follows the overburden (undrained)" if r.overburden_response == "undrained"
+                                else ""))
+            else:
+                lines.append("    dry: p' = P")
         if r.model == "bingham":
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "

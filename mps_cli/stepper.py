@@ -282,7 +282,7 @@ class Stepper:
             vel_n = p.velocity + dt * self.elastoplastic.acceleration(p.position, p.stress, p.yield_ratio, p.kind,
                                                                       p.material, p.free_surface, near_s, near_i)
         if self.coupled is not None:  # 2-9: velocity and pressure from one system at x^n (coupled.py)
-            return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t)
+            return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t, vel_n, marker)
         if self.viscous is None:
             acc = op.viscous_acceleration(
                 p.position, p.velocity, p.kind, p.viscosity, p.density, start, index, c.re_lap, c.n0_lap, c.lam,
@@ -376,20 +376,24 @@ class Stepper:
         particles, and (wet sand) the dilatancy's local source in u_e before the consolidation."""
         e = self.elastoplastic
         p.stress, p.yield_ratio, dgam, deps, p_eff = e.update(p.position, u_elastic, p.pressure, p.kind, p.material,
-                                                              p.stress, near_s, near_i, p.pore_pressure, dt)
+                                                              p.stress, near_s, near_i, p.pore_pressure, dt,
+                                                              p.effective_pressure)
         p.plastic_strain = p.plastic_strain + dgam
         mine = e.selected(p.material, p.kind)
         p.effective_pressure = p_eff if p.effective_pressure is None else np.where(mine, p_eff, p.effective_pressure)
         if p.pore_pressure is not None and deps.any():
             p.pore_pressure = e.dilatancy(p.pore_pressure, deps, p.material)
 
-    def _coupled_finish(self, p, dt, x_n, start, index, near_s, near_i, t) -> StepInfo:
+    def _coupled_finish(self, p, dt, x_n, start, index, near_s, near_i, t, vel_n=None, marker=None) -> StepInfo:
         """Steps 2-9 of a coupled step (coupled.py: velocity, position and pressure from one system at x^n), then
         the consolidation as in :meth:`step`."""
         t = self._tick("explicit", t)
-        u, x_new, pressure, n_n, surface = self.coupled.step(p, dt, start, index, near_s, near_i)
+        u, x_new, pressure, n_n, surface = self.coupled.step(p, dt, start, index, near_s, near_i, vel_n, marker)
         t = self._tick("solve", t)
         p.velocity, p.position, p.pressure, p.number_density, p.free_surface = u, x_new, pressure, n_n, surface
+        if self.elastoplastic is not None:  # the stress update with the coupled solve's u^{n+1} (elastoplastic.py)
+            self._update_stress(p, dt, near_s, near_i, u)
+            t = self._tick("stress", t)
         self._consolidate(p, dt, x_new, x_n, surface, start, index, t)
         speed = math.sqrt(float(np.einsum("id,id->i", u, u)[p.kind == op.FLUID].max(initial=0.0)))
         return StepInfo(1, self.coupled.residual, speed, int(surface.sum()))

@@ -16,6 +16,10 @@ Lagree et al. 2011):
 
     python scripts/granular_collapse.py                 # a = 0.5 and 2, L0 = 40 l0 (l0 = 5 mm)
     python scripts/granular_collapse.py --aspect 0.5 --set solver.viscosity_average='"arithmetic"'
+    python scripts/granular_collapse.py --case cases/elastoplastic_collapse.toml   # the elasto-plastic grains
+
+The stop measure and its 1 mm/s are the granular models'; the elasto-plastic sand's "stopped dead" is 0.1 mm/s,
+which the last column shows against.
 """
 
 from __future__ import annotations
@@ -43,10 +47,10 @@ SLOPE_AVERAGE = 0.5  # s: the surface profile averaged over the snapshots of the
 
 
 def make_case(aspect: float, cells: int = 40, l0: float = 0.005, end_time: float | None = None,
-              overrides: list[str] | None = None):
+              overrides: list[str] | None = None, case_file: Path = CASE):
     """The case file with a column of `cells` spacings long and `aspect` times as high, the tank sized for a run-out
     of 2.5 a + 0.5 L0 past the column and 1.5 H0 high, run to 5 sqrt(H0/g) plus the stop window (or `end_time`)."""
-    raw = load_raw(CASE)
+    raw = load_raw(case_file)
     length = cells * l0
     height = round(aspect * cells) * l0
     raw["particles"]["spacing"] = l0
@@ -56,13 +60,13 @@ def make_case(aspect: float, cells: int = 40, l0: float = 0.005, end_time: float
     raw["time"]["end_time"] = end_time or round(5.0 * math.sqrt(height / 9.81) + STOP_WINDOW + 0.1, 2)
     raw["case"]["description"] = f"dry glass-bead column collapse, a = {aspect:g}"
     raw = apply_overrides(raw, overrides or [])
-    return parse_case(raw, str(CASE))
+    return parse_case(raw, str(case_file))
 
 
 def measure(aspect: float, cells: int = 40, l0: float = 0.005, overrides: list[str] | None = None,
-            end_time: float | None = None) -> dict:
+            end_time: float | None = None, case_file: Path = CASE) -> dict:
     """Run one collapse in memory; returns the measures of the module docstring."""
-    case = make_case(aspect, cells, l0, end_time, overrides)
+    case = make_case(aspect, cells, l0, end_time, overrides, case_file)
     p = build_particles(case)
     grains = np.flatnonzero(p.kind == FLUID)
     length = cells * l0
@@ -107,13 +111,15 @@ def main(argv=None) -> int:
     ap.add_argument("--spacing", type=float, default=0.005, help="l0 (m, default 0.005)")
     ap.add_argument("--end-time", type=float, default=None, help="s (default 5 sqrt(H0/g) + 1.1 s)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
+    ap.add_argument("--case", type=Path, default=CASE, help="the case file of the grains (default "
+                    "cases/granular_collapse.toml)")
     ap.add_argument("--save", type=Path, default=None, help="write each run's front and p99 mean speed over the last "
                     "1 s against time (CSV, a<A>.csv) into this folder")
     a = ap.parse_args(argv)
     aspects = a.aspect or [0.5, 2.0]
     try:
         for asp in aspects:
-            make_case(asp, a.cells, a.spacing, a.end_time, a.sets)  # a bad key or value: one line before any run
+            make_case(asp, a.cells, a.spacing, a.end_time, a.sets, a.case)  # a bad key or value: one line before any run
     except CaseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -121,7 +127,7 @@ def main(argv=None) -> int:
           "| t_stop / sqrt(H0/g) (2.5-5) | p99 mean speed, last 1 s (mm/s) |")
     print("|---|---|---|---|---|---|---|---|")
     for asp in aspects:
-        m = measure(asp, a.cells, a.spacing, a.sets, a.end_time)
+        m = measure(asp, a.cells, a.spacing, a.sets, a.end_time, a.case)
         if a.save is not None:
             a.save.mkdir(parents=True, exist_ok=True)
             np.savetxt(a.save / f"a{asp:g}.csv", np.column_stack([m["times"], m["front"], m["p99_mean_speed"]]),

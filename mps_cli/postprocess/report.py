@@ -127,12 +127,48 @@ def summary_of(run: Run, indices: list[int], a: dict) -> dict:
             },
             "metrics": [{k: (_num(v) if not isinstance(v, str) else v) for k, v in m.items()} for m in a["lateral"]["metrics"]],
         }
+    stop = _stopped(run, s["generic"])
+    if stop is not None:
+        s["stopped"] = stop
     if a.get("bodies"):
         s["bodies"] = {**fo.summary(a["bodies"]),
                        "definition": "time-mean of each column of forces_<name>.csv over the last half of the run "
                                      "(t >= t_end / 2); fx = fx_p + fx_v, fy = fy_p + fy_v; force of the fluid on the "
                                      "body, N/m (per metre in 2D), moment about its current centre N m/m"}
     return s
+
+
+def _stopped(run: Run, g: dict) -> dict | None:
+    """The project's "stopped" measure for a granular or elasto-plastic [postprocess] material (None otherwise):
+    the 99th percentile of its grains' mean speed over the last rate window (generic curves) below 1 mm/s
+    (deposit.STOP_SPEED, granular) or 0.1 mm/s ("stopped dead", stress.STOPPED_DEAD, elasto-plastic); with the
+    fraction of the elasto-plastic grains on the yield surface in the last snapshot."""
+    from .deposit import STOP_SPEED
+    from .stress import STOPPED_DEAD
+
+    name = run.case.postprocess.get("material") if run.case.postprocess else None
+    mats = {m.name: m for m in run.case.materials}
+    m = mats.get(name) if name else next((x for x in run.case.materials if x.rheology.granular or
+                                         x.rheology.elastoplastic), None)
+    if m is None or not (m.rheology.granular or m.rheology.elastoplastic):
+        return None
+    p99 = g.get("p99_material_rate_m_s_end")
+    limit = STOPPED_DEAD if m.rheology.elastoplastic else STOP_SPEED
+    out = {"material": m.name, "stopped": None if p99 is None else bool(p99 < limit), "p99_mean_speed_m_s": p99,
+           "limit_m_s": limit, "window_s": g["rate_window_s"],
+           "definition": "stopped: the 99th percentile of the material's grains' mean speed over the last window_s "
+                         "below limit_m_s (granular: 1 mm/s; elasto-plastic: 0.1 mm/s, stopped dead)"}
+    if m.rheology.elastoplastic:
+        grains = run.material_mask(m.name)
+
+        def read(f):
+            g_ = f["snapshots"][run.snapshot_names[-1]]
+            return g_["yield_ratio"][()] if "yield_ratio" in g_ else None
+
+        from .rundir import _read
+        r = _read(run.path / "particles.h5", read)
+        out["yielded_fraction_end"] = None if r is None else float(np.mean(r[grains] < 1.0))
+    return out
 
 
 def table(summary: dict) -> str:
@@ -165,6 +201,12 @@ def table(summary: dict) -> str:
         lines.append(f"mean velocity of that material over the last {g['rate_window_s']:g} s: fastest particle "
                      f"{g['max_material_rate_m_s_end'] * 1e3:.2f} mm/s (99th percentile "
                      f"{g['p99_material_rate_m_s_end'] * 1e3:.2f} mm/s)")
+    st = summary.get("stopped")
+    if st and st["stopped"] is not None:
+        lines.append(f"{st['material']}: {'stopped' if st['stopped'] else 'not stopped'} (99th percentile of the mean "
+                     f"speed over the last {st['window_s']:g} s {st['p99_mean_speed_m_s'] * 1e3:.3f} mm/s, limit "
+                     f"{st['limit_m_s'] * 1e3:g} mm/s)" + ("" if st.get("yielded_fraction_end") is None else
+                     f"; {100 * st['yielded_fraction_end']:.0f}% of its grains on the yield surface at the end"))
     if summary.get("bodies"):
         lines += fo.table_lines({k: v for k, v in summary["bodies"].items() if k != "definition"})
     d = summary.get("dambreak")

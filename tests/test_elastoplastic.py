@@ -1,0 +1,198 @@
+"""The elasto-plastic sand (``rheology.model = "elastoplastic"``, mps_cli/elastoplastic.py): its return mapping and
+objective stress rate against their closed forms, its stress divergence against a linear field, its case keys, and a
+coarse sand block at rest that must keep its K0 stress state and stand still (docs/validation/elastoplastic.md)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mps_cli import elastoplastic as ep
+from mps_cli.case import CaseError, case_to_dict, load_case, parse_case
+from mps_cli.operators import FLUID, WALL
+from mps_cli.particles import build_particles
+from mps_cli.postprocess.stress import at_rest_state
+from mps_cli.stepper import Stepper
+
+from .helpers import ROOT
+
+AT_REST = ROOT / "cases" / "elastoplastic_at_rest.toml"
+
+
+def _one(dim, s, p_eff, phi=30.0, c=0.0, tension=0.0, psi=0.0, g=1e6):
+    """return_map for one elasto-plastic particle."""
+    trial = np.asarray(s, dtype=np.float64).reshape(1, dim, dim)
+    args = (np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int64), np.array([True]), np.array([g]),
+            np.array([math.sin(math.radians(phi))]), np.array([c * math.cos(math.radians(phi))]), np.array([tension]),
+            np.array([math.sin(math.radians(psi))]))
+    out, ratio, dgam, deps = ep.return_map(trial, np.array([p_eff]), *args)
+    return out[0], ratio[0], dgam[0], deps[0]
+
+
+def test_return_map_inside_is_unchanged():
+    s = [[100.0, 30.0], [30.0, -100.0]]  # sqrt(J2) = 104.4 < sin 30 x 1000 = 500
+    out, r, dg, _ = _one(2, s, 1000.0)
+    assert np.allclose(out, s) and r == 1.0 and dg == 0.0
+
+
+def test_return_map_plane_strain_mohr_coulomb():
+    """2D: sqrt(J2) with s_zz = 0 is the radius of Mohr's circle, so the returned state has radius
+    p' sin(phi) + c cos(phi) exactly (Mohr-Coulomb in plane strain), in the trial's direction, with the plastic shear
+    strain (sqrt(J2_trial) - R) / G and the plastic volume change sin(psi) times it."""
+    s = np.array([[800.0, 600.0], [600.0, -800.0]])  # radius 1000
+    phi, c, p, g, psi = 30.0, 200.0, 1000.0, 2e6, 10.0
+    out, r, dg, de = _one(2, s, p, phi=phi, c=c, g=g, psi=psi)
+    radius = p * math.sin(math.radians(phi)) + c * math.cos(math.radians(phi))
+    mohr = math.hypot(0.5 * (out[0, 0] - out[1, 1]), out[0, 1])
+    assert mohr == pytest.approx(radius, rel=1e-12)
+    assert np.allclose(out / radius, s / 1000.0)
+    assert r == pytest.approx(radius / 1000.0)
+    assert dg == pytest.approx((1000.0 - radius) / g)
+    assert de == pytest.approx(math.sin(math.radians(psi)) * dg)
+
+
+def test_return_map_3d_drucker_prager_and_cutoffs():
+    s = np.diag([600.0, 200.0, -800.0])
+    out, r, _, _ = _one(3, s, 500.0, phi=30.0)
+    assert math.sqrt(0.5 * (out * out).sum()) == pytest.approx(0.5 * 500.0)  # sqrt(J2) = sin(phi) p'
+    assert abs(np.trace(out)) < 1e-12
+    # cohesionless at p' <= 0: no skeleton, r = 0 (only the pore water's viscosity remains)
+    out, r, _, _ = _one(3, s, -1.0)
+    assert not out.any() and r == 0.0
+    # tension cut-off: a cohesive soil keeps c cos(phi) down to p' = -tension_cutoff, nothing below
+    out, r, _, _ = _one(2, [[10.0, 0.0], [0.0, -10.0]], -50.0, phi=0.0, c=100.0, tension=100.0)
+    assert r == 1.0
+    out, r, _, _ = _one(2, [[10.0, 0.0], [0.0, -10.0]], -150.0, phi=0.0, c=100.0, tension=100.0)
+    assert not out.any() and r == 0.0
+
+
+def test_jaumann_rate_is_objective():
+    """A rigid rotation (L = [[0, -w], [w, 0]]) turns s and leaves its invariant; a pure shear adds 2 G dt D."""
+    s = np.zeros((1, 2, 2))
+    s[0] = [[300.0, 50.0], [50.0, -300.0]]
+    w, dt, g = 0.7, 1e-4, 1e6
+    grad = np.array([[[0.0, -w], [w, 0.0]]])
+    args = (np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int64), np.array([True]), np.array([g]))
+    x = s.copy()
+    for _ in range(1000):  # rotate by w * 0.1 s
+        x = x + ep.trial_increment(x, grad, *args, dt)
+    angle = w * 1000 * dt
+    rot = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    assert np.allclose(x[0], rot @ s[0] @ rot.T, atol=0.1)  # forward Euler: O(dt) per unit angle
+    assert (x[0] ** 2).sum() == pytest.approx((s[0] ** 2).sum(), rel=1e-3)
+    shear = np.array([[[1e-3, 2e-3], [2e-3, -1e-3]]])  # symmetric, traceless: D = L
+    ds = ep.trial_increment(np.zeros((1, 2, 2)), shear, *args, dt)
+    assert np.allclose(ds[0], 2 * g * dt * shear[0])
+
+
+@pytest.fixture(scope="module")
+def at_rest_coarse():
+    """The at-rest case at l0 = 2 cm (200 grains), built, not run."""
+    case = load_case(AT_REST, ["particles.spacing=0.02"])
+    return case, build_particles(case)
+
+
+def test_initial_state_is_k0(at_rest_coarse):
+    """The K0 procedure: sigma'_h = nu / (1 - nu) sigma'_v with sigma'_v the weight above, on the lattice."""
+    case, p = at_rest_coarse
+    sand = (p.material == 0) & (p.kind == FLUID)
+    sv = p.effective_pressure - p.stress[:, 1, 1]
+    sh = p.effective_pressure - p.stress[:, 0, 0]
+    depth = 0.2 - p.position[:, 1]
+    assert np.allclose(sv[sand], 1600.0 * 9.81 * depth[sand], rtol=1e-12)
+    assert np.allclose(sh[sand] / sv[sand], 0.3 / 0.7, rtol=1e-12)
+    assert np.all(p.yield_ratio[sand] == 1.0)  # inside the yield: (1 - K0)/(1 + K0) = 0.4 < sin 30 deg
+
+
+def test_stress_divergence_of_a_linear_field(at_rest_coarse):
+    """div s exact for a linear field at every sand particle away from the free surface, also beside the walls
+    (which hold the stress of the sand next to them: mps_cli/elastoplastic.py, wall_stress)."""
+    case, p = at_rest_coarse
+    st = Stepper(case, p)
+    start, index, ns, ni = st._neighbors(p.position)
+    x, z = p.position[:, 0], p.position[:, 1]
+    s = np.zeros((p.n, 2, 2))
+    s[:, 0, 0] = 300.0 * x + 500.0 * z
+    s[:, 1, 1] = -s[:, 0, 0]
+    s[:, 0, 1] = s[:, 1, 0] = 200.0 * z - 100.0 * x
+    a = st.elastoplastic.acceleration(p.position, s, np.ones(p.n), p.kind, p.material, np.zeros(p.n, bool), ns, ni)
+    sand = (p.material == 0) & (p.kind == FLUID)
+    inner = sand & (x > 0.05) & (x < 0.35) & (z > 0.05) & (z < 0.15)  # no wall within re = 2.1 l0
+    expect = np.array([300.0 + 200.0, -100.0 - 500.0]) / 1600.0  # (ds_xx/dx + ds_xz/dz, ds_zx/dx + ds_zz/dz) / rho
+    assert np.abs(a[inner] - expect).max() < 1e-9
+    # beside the floor and the side walls the walls' stress is the Shepard mean of the sand next to them (a
+    # constant extrapolation): within 60% there, exact in the interior
+    edge = sand & ~inner & (z < 0.15)
+    assert np.abs(a[edge] - expect).max() < 0.6 * np.abs(expect).max()
+    assert not a[p.kind == WALL].any()
+
+
+@pytest.fixture(scope="module")
+def at_rest_run(tmp_path_factory):
+    """cases/elastoplastic_at_rest.toml as shipped (l0 = 1 cm, 800 grains) to 2 s: about 40 s."""
+    from mps_cli.run import run_case
+
+    run = tmp_path_factory.mktemp("at_rest") / "rest"
+    run_case(load_case(AT_REST, ["time.end_time=2.0"]), run, quiet=True)
+    return at_rest_state(run, t=2.0)
+
+
+def test_at_rest_block_holds_k0(at_rest_run):
+    """Issue item 1: the interior's sigma'_h / sigma'_v within 10% of K0 = nu / (1 - nu) = 0.4286 (measured 0.440 at
+    2 s, 0.446 at 3 s: docs/validation/elastoplastic.md; mps_cli/postprocess/stress.py's measure), nothing of the
+    interior on the yield surface. A rate law cannot: its deviatoric stress follows the strain rate, K = 1 at rest.
+    (At l0 = 2 cm, 10 rows, K reaches 0.63: the boundary rows' disturbance fills the block.)"""
+    assert at_rest_run["K"] == pytest.approx(0.3 / 0.7, rel=0.10)
+    assert at_rest_run["yielded"] == 0.0
+
+
+@pytest.mark.xfail(strict=True, reason="not met: 0.133 mm/s at 2 s with the split step (the free-surface row "
+                   "jiggles; 0.071 mm/s with solver.viscous_pressure = \"coupled\", whose K drifts 12% by 3 s): "
+                   "docs/validation/elastoplastic.md")
+def test_at_rest_block_stands_still(at_rest_run):
+    """Issue item 1: the 99th percentile of the grains' mean speed over [1, 2] s below 0.1 mm/s ("stopped dead")."""
+    assert at_rest_run["p99_mean_speed"] < 1e-4
+
+
+def _raw(**rheology):
+    raw = load_case.__globals__["load_raw"](AT_REST)
+    raw["materials"]["sand"]["rheology"].update(rheology)
+    return raw
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("shear_modulus", -1.0, "shear_modulus: must be > 0"),
+    ("poisson_ratio", 0.5, "poisson_ratio: must lie in [0, 0.5)"),
+    ("dilatancy_angle", 35.0, "dilatancy_angle: must be <= friction_angle"),
+    ("initial_stress", "gravity", "initial_stress"),
+    ("consolidation_coefficient", 0.01, "only used with pore_fluid = \"water\""),
+    ("yield_stress", 10.0, "only used with model = \"bingham\""),
+])
+def test_bad_values_are_refused(key, value, message):
+    with pytest.raises(CaseError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
+        parse_case(_raw(**{key: value}), "case.toml")
+
+
+def test_missing_modulus_and_solver_rules():
+    raw = _raw()
+    del raw["materials"]["sand"]["rheology"]["shear_modulus"]
+    with pytest.raises(CaseError, match="shear_modulus: missing required key"):
+        parse_case(raw, "case.toml")
+    raw = _raw()
+    raw["solver"]["viscosity_average"] = "arithmetic"
+    with pytest.raises(CaseError, match="viscosity_average"):
+        parse_case(raw, "case.toml")
+    raw = _raw(friction_angle=0.0)
+    with pytest.raises(CaseError, match="cohesion: must be > 0"):
+        parse_case(raw, "case.toml")
+
+
+def test_case_round_trip():
+    case = load_case(AT_REST)
+    again = parse_case(case_to_dict(case), "case.toml")
+    assert again.materials == case.materials
+    wet = load_case(ROOT / "cases" / "elastoplastic_drained_slope.toml")
+    assert parse_case(case_to_dict(wet), "case.toml").materials == wet.materials
+    assert wet.materials[0].rheology.water_level == pytest.approx(0.25)
