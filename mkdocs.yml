@@ -42,6 +42,7 @@ nav:
       - Liquefied sand blocks: validation/sand-blocks.md
       - Bingham slump: validation/bingham-slump.md
       - Granular collapse: validation/granular-collapse.md
+      - Elasto-plastic sand: validation/elastoplastic.md
       - hamada1998: validation/hamada1998.md
       - hamada1998_liquefied: validation/hamada1998-liquefied.md
       - SPHERIC Test 6 (moving square): validation/spheric-test6.md

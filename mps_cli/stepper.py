@@ -20,6 +20,11 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
                    granular: first the dilatancy source -E_oed gamma_dot tan psi per particle, last the
                    volume fraction phi (rheology.py)
 
+Elasto-plastic materials (elastoplastic.py; only with rheology.model = "elastoplastic"): in 2 the stress force
+div(r s^n)/rho is added to u^n and the elastic increment is the viscosity r G dt/rho of the implicit solve; after 9
+(phase "stress") the deviatoric stress is updated with the solve's velocity and returned to the yield surface, its
+plastic volume change a source of u_e before 10.
+
 With solver.viscous_pressure = "coupled", 2-9 are one backward-Euler system for the velocity and the pressure at x^n,
 with the collision step after the move (coupled.py), and 10 follows.
 
