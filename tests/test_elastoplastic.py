@@ -196,3 +196,33 @@ def test_case_round_trip():
     wet = load_case(ROOT / "cases" / "elastoplastic_drained_slope.toml")
     assert parse_case(case_to_dict(wet), "case.toml").materials == wet.materials
     assert wet.materials[0].rheology.water_level == pytest.approx(0.25)
+
+
+def test_dilatancy_is_a_pore_pressure_source():
+    """Wet sand: the plastic volume change sin(psi) d gamma_p lowers u_e by E_oed times it, E_oed = 2 G (1 - nu) /
+    (1 - 2 nu) (mps_cli/elastoplastic.py, 4.); dry sand and other materials keep theirs."""
+    case = load_case(ROOT / "cases" / "elastoplastic_drained_slope.toml", ["materials.sand.rheology.dilatancy_angle=10.0"])
+    e = ep.ElastoPlastic(case, 0.021, 6.5)
+    material = np.array([0, 0, 1])
+    u = np.array([100.0, 100.0, 100.0])
+    deps = np.array([1e-4, 0.0, 1e-4])
+    e_oed = 2 * 2e6 * 0.7 / 0.4
+    assert np.allclose(e.dilatancy(u, deps, material), [100.0 - e_oed * 1e-4, 100.0, 100.0])
+
+
+FOOTING = ROOT / "cases" / "elastoplastic_footing.toml"
+
+
+def test_footing_reaches_prandtl(tmp_path):
+    """Issue item 2: a rigid strip footing (B = 10 l0) pressed into a weightless Tresca soil: the bearing pressure
+    read from the soil under the base peaks within 10% of Prandtl's (2 + pi) c and never exceeds it by more than 10%
+    (a limit load; Prandtl 1920). Measured: 4.79 c at 12.5 mm of settlement (-6.8%; docs/validation/elastoplastic.md).
+    To 2.5 s (12.5 mm), about 60 s."""
+    from mps_cli.postprocess.stress import footing_pressure
+    from mps_cli.run import run_case
+
+    run = tmp_path / "footing"
+    run_case(load_case(FOOTING, ["time.end_time=2.5"]), run, quiet=True)
+    q = footing_pressure(run)["q_soil"] / 1000.0  # c = 1 kPa
+    prandtl = 2.0 + math.pi
+    assert 0.90 * prandtl <= np.nanmax(q) <= 1.10 * prandtl
