@@ -14,6 +14,8 @@ the snapshots after 0.1 s (the friction the law gives is mu p', so a pressure 10
     python scripts/granular_incline.py --angle 15 --angle 19 --angle 25
     python scripts/granular_incline.py --angle 15 --set solver.shear_rate_filter=0.05
     python scripts/granular_incline.py --angle 0 --newtonian 50 --end-time 1 --series   # the layer's pressure
+    python scripts/granular_incline.py --case cases/elastoplastic_collapse.toml --angle 17.9 --angle 23.9
+                                                     # the elasto-plastic beads at phi -+ 3 deg
 """
 
 from __future__ import annotations
@@ -39,11 +41,11 @@ CASE = ROOT / "cases" / "granular_collapse.toml"
 
 
 def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 0.4, end_time: float = 2.5,
-              overrides: list[str] | None = None, newtonian: float | None = None):
+              overrides: list[str] | None = None, newtonian: float | None = None, case_file: Path = CASE):
     """The bead layer `rows` spacings deep and `length` m long on a floor tilted by `angle` (deg), in a tank 1.75
     `length` long (the toe free), to `end_time` s; `newtonian` (m^2/s): a Newtonian layer of that viscosity
     instead of the beads' mu(I) (the same density and implicit viscous solve)."""
-    raw = load_raw(CASE)
+    raw = load_raw(case_file)
     if newtonian is not None:
         raw["materials"]["beads"].pop("rheology")
         raw["materials"]["beads"]["kinematic_viscosity"] = newtonian
@@ -57,14 +59,14 @@ def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 
     raw["postprocess"]["boundary_a"] = length
     raw["case"]["name"] = "granular_incline"
     raw["case"]["description"] = f"dry glass-bead layer on a {angle:g} deg incline, free toe"
-    return parse_case(apply_overrides(raw, overrides or []), str(CASE))
+    return parse_case(apply_overrides(raw, overrides or []), str(case_file))
 
 
 def measure(angle: float, overrides: list[str] | None = None, end_time: float = 2.5, l0: float = 0.0025,
-            rows: int = 12, length: float = 0.4, newtonian: float | None = None) -> dict:
+            rows: int = 12, length: float = 0.4, newtonian: float | None = None, case_file: Path = CASE) -> dict:
     """Run one layer in memory: times, the mid part's p99 mean speed over 1 s (m/s) per snapshot, and its mean
     down-slope speed over the last 1 s by row (m/s, bottom row first)."""
-    case = make_case(angle, l0, rows, length, end_time, overrides, newtonian)
+    case = make_case(angle, l0, rows, length, end_time, overrides, newtonian, case_file)
     p = build_particles(case)
     grains = np.flatnonzero(p.kind == FLUID)
     x0 = p.position[grains].copy()
@@ -99,12 +101,14 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a case key (repeat)")
     ap.add_argument("--newtonian", type=float, default=None, metavar="NU",
                     help="a Newtonian layer of kinematic viscosity NU (m^2/s) instead of the beads")
+    ap.add_argument("--case", type=Path, default=CASE, help="the case file of the beads (default "
+                    "cases/granular_collapse.toml)")
     ap.add_argument("--series", action="store_true", help="also print the pressure / overburden of every snapshot")
     a = ap.parse_args(argv)
     angles = a.angle or [15.0, 19.0, 25.0]
     try:
         for ang in angles:
-            make_case(ang, end_time=a.end_time, overrides=a.sets, newtonian=a.newtonian)
+            make_case(ang, end_time=a.end_time, overrides=a.sets, newtonian=a.newtonian, case_file=a.case)
     except CaseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -112,7 +116,7 @@ def main(argv=None) -> int:
           "bottom to top, last 1 s (mm/s) | pressure / overburden, lower half, min / mean / max after 0.1 s |")
     print("|---|---|---|---|")
     for ang in angles:
-        m = measure(ang, a.sets, a.end_time, newtonian=a.newtonian)
+        m = measure(ang, a.sets, a.end_time, newtonian=a.newtonian, case_file=a.case)
         at = [value_at(m["times"], m["p99"], t) for t in (1.0, 1.5, 2.0, 2.5)]
         at = ["-" if v is None else f"{1e3 * v:.2f}" for v in at]
         r = m["pressure_ratio"][m["times"] > 0.1 - 1e-9]

@@ -1,13 +1,13 @@
 #!/usr/bin/env python
-"""The three sand models on the paper's case side by side: the displacement (the paper's Fig. 3a) and profile
+"""The sand models on the paper's case side by side: the displacement (the paper's Fig. 3a) and profile
 (Fig. 3b) figures of cases/hamada1998.toml (constant viscosity), cases/hamada1998_liquefied.toml (consolidating
 Mohr-Coulomb) and cases/hamada1998_granular.toml (mu(J) with dilatancy), beside the paper's MPS and the experiment.
 
-    python scripts/hamada_models.py                  # runs the three (about 1 + 10 + 40 min here) into runs/hamada_models/
+    python scripts/hamada_models.py                  # runs the four (about 1 + 10 + 40 + 25 min here) into runs/hamada_models/
     python scripts/hamada_models.py --no-run         # the figures from the runs already there
     python scripts/hamada_models.py --run-dir constant=runs/hamada1998 --run-dir granular=runs/hg --no-run
 
-Each model is shown at 2 s (the end of the paper's and of the constant-viscosity run) and, for the two that run
+Each model is shown at 2 s (the end of the paper's and of the constant-viscosity run) and, for those that run
 on, at their end (10 s: the experiment's final state is the deposit after the flow stopped). The measures are
 those of `mps postprocess` (mps_cli/postprocess/lateral.py). Writes ``models_displacement.png``,
 ``models_profile.png`` and prints the table of docs/validation/granular-collapse.md into --figures (default
@@ -34,6 +34,7 @@ MODELS = {  # name: (case file, label, extra --set)
     "constant": ("hamada1998.toml", "constant viscosity (nu = 0.01 m^2/s)", []),
     "liquefied": ("hamada1998_liquefied.toml", "liquefied (Mohr-Coulomb, consolidating)", []),
     "granular": ("hamada1998_granular.toml", "granular (mu(J), dilatancy)", []),
+    "elastoplastic": ("hamada1998_elastoplastic.toml", "elasto-plastic (Mohr-Coulomb stress state)", []),
 }
 
 
@@ -124,8 +125,8 @@ def main(argv=None) -> int:
     ax_p.set_xlabel("distance from the upstream end of the tank (m)")
     ax_d.set_ylabel("surface horizontal displacement (m), + towards B")
     ax_p.set_ylabel("sand surface elevation (m)")
-    ax_d.set_title("hamada1998: surface displacement of the three sand models (dotted: 2 s; solid: the end)")
-    ax_p.set_title("hamada1998: sand surface of the three sand models (dotted: 2 s; solid: the end)")
+    ax_d.set_title("hamada1998: surface displacement of the sand models (dotted: 2 s; solid: the end)")
+    ax_p.set_title("hamada1998: sand surface of the sand models (dotted: 2 s; solid: the end)")
     ax_d.legend(fontsize=7, loc="upper left")
     ax_p.legend(fontsize=7, loc="lower left")
     fig_d.savefig(figs / "models_displacement.png", dpi=130)
