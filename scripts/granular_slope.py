@@ -23,7 +23,9 @@ solver.shear_rate_filter) in the axes of the face slope theta: K = S / N, the sl
 the slope-normal one (compressions), the mobilised friction T / N on slope-parallel planes, q / (mu_s p') (1: at
 the static yield), and the steepest slope such a state can hold at the yield, atan sqrt(mu_s^2 (1 + K)^2 / 4 -
 (1 - K)^2 / 4) (the yield q <= mu p' with p' = (S + N) / 2: it is atan mu_s at K = 1, simple shear, and less in a
-spreading, active state K < 1). Medians over those grains.
+spreading, active state K < 1). Medians over those grains. For an elasto-plastic material (rheology.model =
+"elastoplastic") the deviatoric stress is the snapshot's own ``deviatoric_stress`` and mu_s is sin(phi), its
+Mohr-Coulomb yield sqrt(J2) <= sin(phi) p' (mps_cli/elastoplastic.py).
 """
 
 from __future__ import annotations
@@ -116,7 +118,8 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float], 
     names = [m.name for m in case.materials]
     k = names.index(material) if material else 0
     mat = case.materials[k]
-    mu_s = math.tan(math.radians(mat.rheology.friction_angle))
+    plastic = mat.rheology.elastoplastic  # the stress is state: s, and the yield sqrt(J2) <= sin(phi) p'
+    mu_s = (math.sin if plastic else math.tan)(math.radians(mat.rheology.friction_angle))
     c = Constants.from_case(case)
     out = {}
     with h5py.File(run_dir / "particles.h5", "r", locking=False) as f:
@@ -126,14 +129,17 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float], 
         snaps = sorted(f["snapshots"])
         for i, theta in slopes.items():
             snap = f["snapshots"][snaps[i]]
-            if not np.isfinite(theta) or "effective_viscosity" not in snap:
+            if not np.isfinite(theta) or ("effective_viscosity" not in snap and "deviatoric_stress" not in snap):
                 continue
             pos = snap["position"][()]
-            vel = snap["filtered_velocity"][()] if "filtered_velocity" in snap else snap["velocity"][()]
-            start, index = neighbor_list(pos, c.re_lap)
-            grad = rheo.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, rheo.CORRECTION_MIN_EIGEN)
-            d = 0.5 * (grad + np.transpose(grad, (0, 2, 1)))
-            tau = 2.0 * mat.density * snap["effective_viscosity"][()][:, None, None] * d  # Pa
+            if plastic:
+                tau = snap["deviatoric_stress"][()]  # Pa, the elasto-plastic sand's own
+            else:
+                vel = snap["filtered_velocity"][()] if "filtered_velocity" in snap else snap["velocity"][()]
+                start, index = neighbor_list(pos, c.re_lap)
+                grad = rheo.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, rheo.CORRECTION_MIN_EIGEN)
+                d = 0.5 * (grad + np.transpose(grad, (0, 2, 1)))
+                tau = 2.0 * mat.density * snap["effective_viscosity"][()][:, None, None] * d  # Pa
             pe = snap["effective_pressure"][()]
             xc, top = surface_profile(pos[sel, 0], pos[sel, 1], l0)
             col = np.clip(np.floor(pos[:, 0] / l0).astype(int), 0, top.size - 1)
