@@ -226,3 +226,35 @@ def test_footing_reaches_prandtl(tmp_path):
     q = footing_pressure(run)["q_soil"] / 1000.0  # c = 1 kPa
     prandtl = 2.0 + math.pi
     assert 0.90 * prandtl <= np.nanmax(q) <= 1.10 * prandtl
+
+
+def test_stress_state_is_written_and_a_resumed_run_is_exact(tmp_path):
+    """deviatoric_stress, yield_ratio, plastic_strain (state), yielded and p' (the filtered p', state) are in the HDF5
+    snapshots and the VTU files; a run to T/2 resumed to T equals a run to T bit for bit (the wet drained slope at
+    l0 = 2 cm: pore water, consolidation, yielding at the face)."""
+    import h5py
+    import meshio
+
+    from mps_cli.run import resume_run, run_case
+
+    def case(t, vtu):
+        return load_case(ROOT / "cases" / "elastoplastic_drained_slope.toml",
+                         ["particles.spacing=0.02", f"time.end_time={t}", "time.output_interval=0.02",
+                          f"output.vtu={'true' if vtu else 'false'}"])
+
+    run_case(case(0.08, True), tmp_path / "full", quiet=True)
+    run_case(case(0.04, False), tmp_path / "half", quiet=True)
+    assert resume_run(tmp_path / "half", ["time.end_time=0.08"], quiet=True)["completed"]
+    keys = ("position", "velocity", "pressure", "pore_pressure", "deviatoric_stress", "yield_ratio", "plastic_strain",
+            "yielded", "effective_pressure")
+    with h5py.File(tmp_path / "full" / "particles.h5") as a, h5py.File(tmp_path / "half" / "particles.h5") as b:
+        for name in a["snapshots"]:
+            for k in keys:
+                assert np.array_equal(a["snapshots"][name][k][()], b["snapshots"][name][k][()]), (name, k)
+        last = a["snapshots"][sorted(a["snapshots"])[-1]]
+        assert last["deviatoric_stress"].shape[1:] == (2, 2)
+        assert last["yielded"][()].any() and last["plastic_strain"][()].max() > 0.0  # the face yields
+    mesh = meshio.read(sorted((tmp_path / "full" / "vtu").glob("*.vtu"))[-1])
+    for k in ("deviatoric_stress", "yield_ratio", "plastic_strain", "yielded", "effective_pressure"):
+        assert k in mesh.point_data, k
+    assert mesh.point_data["deviatoric_stress"].shape[1] == 9  # the 3 x 3 tensor ParaView reads
