@@ -34,7 +34,8 @@ consolidation.py (wet sand only). Per step of dt:
    again), not u^{n+1}: the two differ by the projection's correction dt grad(P^{n+1} - P^n) / rho, the particle-scale
    pressure noise. Integrated into s, that noise is rectified (the velocity gradient of jiggling particles has a
    mean): on cases/elastoplastic_at_rest.toml the block's K went from 0.43 to 0.75 in 2 s with u^{n+1} and stays
-   within 4% of K0 with the solve's velocity (docs/validation/elastoplastic.md),
+   within 4% of K0 with the solve's velocity (docs/validation/elastoplastic.md). With solver.viscous_pressure =
+   "coupled" the solve's velocity is u^{n+1} itself (velocity and pressure in one system, coupled.py),
 
    then returned radially to the yield surface
 
