@@ -909,6 +909,18 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
         ctx.fail("time.output_interval", f"must be >= time.step ({tm['step']} s)")
 
     warnings: list[str] = []
+    for m in materials:  # an elasto-plastic K0 state outside the yield starts the deposit at failure
+        r = m.rheology
+        if r.elastoplastic and r.initial_stress == "k0" and r.cohesion == 0.0:
+            k0 = r.poisson_ratio / (1.0 - r.poisson_ratio)
+            sin_phi = math.sin(math.radians(r.friction_angle))
+            # sqrt(J2) / p' of the K0 state: (1 - K0) / (1 + K0) in 2D, sqrt(3) (1 - K0) / (1 + 2 K0) in 3D
+            ratio = (1.0 - k0) / (1.0 + k0) if dim == 2 else math.sqrt(3.0) * (1.0 - k0) / (1.0 + 2.0 * k0)
+            if ratio > sin_phi:
+                warnings.append(f"materials.{m.name}.rheology.poisson_ratio: K0 = nu / (1 - nu) = {k0:.3g} lies "
+                                f"outside the yield of friction_angle = {r.friction_angle:g} deg (nu >= "
+                                f"{_poisson_at_yield(sin_phi, dim):.3g} keeps it inside); the initial state is "
+                                "returned to the yield surface: the deposit starts at failure")
     bodies = _bodies(ctx, raw.get("body"), dim, t["particles"]["spacing"], tank, blocks, sv["re_number_density"],
                      tm["end_time"], warnings)
     probes = _probes(ctx, raw.get("probe"), dim, t["particles"]["spacing"], tank)
@@ -1143,6 +1155,13 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
     from_pressure = wet and r["effective_pressure"] == "pressure"
     return Rheology(model="granular", effective_stress="pressure" if from_pressure else None,
                     **{k: keys[k] for k in GRANULAR_KEYS})
+
+
+def _poisson_at_yield(sin_phi: float, dim: int) -> float:
+    """The Poisson ratio whose K0 = nu / (1 - nu) state is on the cohesionless yield sqrt(J2) = sin(phi) p'."""
+    r3 = math.sqrt(3.0)
+    k0 = (1.0 - sin_phi) / (1.0 + sin_phi) if dim == 2 else (r3 - sin_phi) / (r3 + 2.0 * sin_phi)
+    return k0 / (1.0 + k0)
 
 
 def _elastoplastic(ctx: _Ctx, path: str, raw, r: dict, density: float) -> Rheology:

@@ -288,3 +288,14 @@ def test_three_d_block_keeps_k0():
     assert k == pytest.approx(0.3 / 0.7, rel=0.10)
     assert np.abs(np.trace(s, axis1=1, axis2=2)).max() < 1e-9
     assert st.viscous.direct_fallbacks == 0
+
+
+def test_a_k0_state_outside_the_yield_is_warned():
+    """The beads' K0 = 0.43 (nu = 0.3) lies outside the yield of phi = 20.9 deg ((1 - K0) / (1 + K0) = 0.40 > sin phi
+    = 0.357): the case loads with one warning naming the key and the Poisson ratio that keeps K0 inside (K0 = Ka =
+    (1 - sin phi) / (1 + sin phi), nu = Ka / (1 + Ka) = 0.322); the sand at rest (phi = 30 deg) loads without one."""
+    beads = load_case(ROOT / "cases" / "elastoplastic_collapse.toml")
+    assert len(beads.warnings) == 1 and "poisson_ratio" in beads.warnings[0] and "0.322" in beads.warnings[0]
+    assert not load_case(ROOT / "cases" / "elastoplastic_collapse.toml",
+                         ["materials.beads.rheology.poisson_ratio=0.33"]).warnings
+    assert not load_case(AT_REST).warnings
