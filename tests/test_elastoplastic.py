@@ -140,15 +140,15 @@ def at_rest_run(tmp_path_factory):
 
 
 def test_at_rest_block_holds_k0(at_rest_run):
-    """Issue item 1: the interior's sigma'_h / sigma'_v within 10% of K0 = nu / (1 - nu) = 0.4286 (measured 0.440 at
-    2 s, 0.446 at 3 s: docs/validation/elastoplastic.md; mps_cli/postprocess/stress.py's measure), nothing of the
+    """Issue item 1: the interior's sigma'_h / sigma'_v within 10% of K0 = nu / (1 - nu) = 0.4286 (measured 0.433 at
+    2 s, 0.439 at 3 s: docs/validation/elastoplastic.md; mps_cli/postprocess/stress.py's measure), nothing of the
     interior on the yield surface. A rate law cannot: its deviatoric stress follows the strain rate, K = 1 at rest.
     (At l0 = 2 cm, 10 rows, K reaches 0.63: the boundary rows' disturbance fills the block.)"""
     assert at_rest_run["K"] == pytest.approx(0.3 / 0.7, rel=0.10)
     assert at_rest_run["yielded"] == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="not met: 0.133 mm/s at 2 s with the split step (the free-surface row "
+@pytest.mark.xfail(strict=True, reason="not met: 0.132 mm/s at 2 s with the split step (the free-surface row "
                    "jiggles; 0.071 mm/s with solver.viscous_pressure = \"coupled\", whose K drifts 12% by 3 s): "
                    "docs/validation/elastoplastic.md")
 def test_at_rest_block_stands_still(at_rest_run):
