@@ -1124,12 +1124,7 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
         ctx.fail(f"{p}.fluid_viscosity", "only used with flow_number = \"viscous\"")
     wet = r["pore_fluid"] == "water"
     if wet:
-        if r["consolidation_coefficient"] is None:
-            ctx.fail(f"{p}.consolidation_coefficient", "missing required key (pore_fluid = \"water\" needs c_v > 0, "
-                     "m^2/s)")
-        if density <= PORE_WATER_DENSITY:
-            ctx.fail(f"{path}.density", f"{density:g} kg/m^3: pore_fluid = \"water\" needs the saturated density "
-                     f"above the pore water's {PORE_WATER_DENSITY:g} kg/m^3")
+        _check_pore_water(ctx, path, r, density)
         if r["dilatancy"] > 0 and r["constrained_modulus"] is None:
             ctx.fail(f"{p}.constrained_modulus", "missing required key (dilatancy > 0 with pore water needs "
                      "E_oed > 0, Pa)")
@@ -1157,6 +1152,16 @@ def _granular(ctx: _Ctx, path: str, raw, r: dict, density: float, kinematic_visc
                     **{k: keys[k] for k in GRANULAR_KEYS})
 
 
+def _check_pore_water(ctx: _Ctx, path: str, r: dict, density: float) -> None:
+    """Saturated (pore_fluid = "water") granular or elasto-plastic sand: c_v given, density above the water's."""
+    if r["consolidation_coefficient"] is None:
+        ctx.fail(f"{path}.rheology.consolidation_coefficient", "missing required key (pore_fluid = \"water\" needs "
+                 "c_v > 0, m^2/s)")
+    if density <= PORE_WATER_DENSITY:
+        ctx.fail(f"{path}.density", f"{density:g} kg/m^3: pore_fluid = \"water\" needs the saturated density "
+                 f"above the pore water's {PORE_WATER_DENSITY:g} kg/m^3")
+
+
 def _poisson_at_yield(sin_phi: float, dim: int) -> float:
     """The Poisson ratio whose K0 = nu / (1 - nu) state is on the cohesionless yield sqrt(J2) = sin(phi) p'."""
     r3 = math.sqrt(3.0)
@@ -1177,12 +1182,7 @@ def _elastoplastic(ctx: _Ctx, path: str, raw, r: dict, density: float) -> Rheolo
         ctx.fail(f"{p}.cohesion", "must be > 0 when friction_angle = 0 (the skeleton would have no strength)")
     wet = r["pore_fluid"] == "water"
     if wet:
-        if r["consolidation_coefficient"] is None:
-            ctx.fail(f"{p}.consolidation_coefficient", "missing required key (pore_fluid = \"water\" needs c_v > 0, "
-                     "m^2/s)")
-        if density <= PORE_WATER_DENSITY:
-            ctx.fail(f"{path}.density", f"{density:g} kg/m^3: pore_fluid = \"water\" needs the saturated density "
-                     f"above the pore water's {PORE_WATER_DENSITY:g} kg/m^3")
+        _check_pore_water(ctx, path, r, density)
     else:
         for k in GRANULAR_WET_ONLY:
             if k in raw and k in ELASTOPLASTIC_KEYS:
