@@ -83,7 +83,7 @@ from numba import njit, prange
 from .case import PORE_WATER_DENSITY, Case
 from .consolidation import overburden_stress
 from .jit import PRANGE
-from .operators import DUMMY, FLUID, _moment_add, _moment_inverse, distance2, weight
+from .operators import DUMMY, FLUID, distance2, gradient_correction, weight
 from .rheology import current_effective_stress, velocity_gradient
 
 CORRECTION_MIN_EIGEN = 0.3  # corrective matrix where its smallest eigenvalue is at least this (rheology.py's value)
@@ -107,18 +107,19 @@ def coefficient_at_rest(poisson_ratio: float) -> float:
 
 # ------------------------------------------------------------------ kernels
 @njit(cache=True, parallel=PRANGE)
-def stress_divergence(pos, t, kind, ep, material, rho, surface, start, index, re, n0, min_eigen):
+def stress_divergence(pos, t, minv, kind, ep, material, rho, start, index, re, n0):
     """(n, dim) m/s^2: div(t) / rho at the fluid particles of elasto-plastic materials (ep[material]), zero elsewhere;
     t (n, dim, dim) Pa the carried stress r s (:func:`wall_stress`: walls hold that of the sand next to them, other
     materials zero, as water takes no deviatoric stress). Per component, the MPS gradient
     (d/n0) sum_j (t_j - t_i)_ab (M_i^-1 r_ij)_b w_ij / |r_ij|^2 over the fluid and wall neighbours (dummies left out),
-    M_i the moment matrix of the same neighbours, kept as the identity where its smallest eigenvalue is below
-    `min_eigen` and at the free-surface particles (`surface`). These are the neighbours and the correction policy of
-    the pressure gradient (operators.pressure_acceleration), so that the total stress -P I + s is differentiated
-    by one operator, and a deposit at rest balances its weight with the same total stress as a liquid. Measured on
-    cases/elastoplastic_at_rest.toml (docs/validation/elastoplastic.md): with the walls left out, the ring of
-    particles 2-3 l0 from the walls left the K0 state within 0.1 s (the wall pressure then carries -s_n at the
-    wall, a kink the pressure gradient reads as a force), and the block's K went from 0.43 to 1 in 1 s."""
+    `minv` (n, dim, dim) the inverse moment matrices of operators.gradient_correction: the identity where the
+    smallest eigenvalue is too small and at the free-surface particles. These are the neighbours and the correction
+    policy of the pressure gradient (operators.pressure_acceleration), so that the total stress -P I + s is
+    differentiated by one operator, and a deposit at rest balances its weight with the same total stress as a
+    liquid. Measured on cases/elastoplastic_at_rest.toml (docs/validation/elastoplastic.md): with the walls left
+    out, the ring of particles 2-3 l0 from the walls left the K0 state within 0.1 s (the wall pressure then
+    carries -s_n at the wall, a kink the pressure gradient reads as a force), and the block's K went from 0.43 to 1
+    in 1 s."""
     n, dim = pos.shape
     out = np.zeros((n, dim))
     c = dim / n0
@@ -126,7 +127,8 @@ def stress_divergence(pos, t, kind, ep, material, rho, surface, start, index, re
         k = material[i]
         if kind[i] != FLUID or k < 0 or not ep[k]:
             continue
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        div = np.zeros(dim)
+        mr = np.zeros(dim)
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if kind[j] == DUMMY:
@@ -135,40 +137,17 @@ def stress_divergence(pos, t, kind, ep, material, rho, surface, start, index, re
             if r2 == 0.0 or r2 >= re * re:
                 continue
             f = c * weight(math.sqrt(r2), re) / r2
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
-            m00, m01, m02, m11, m12, m22 = _moment_add(m00, m01, m02, m11, m12, m22, f, dx, dy, dz)
-        ok, a00, a01, a02, a11, a12, a22 = _moment_inverse(m00, m01, m02, m11, m12, m22, dim, min_eigen)
-        if not ok or surface[i]:
-            a00, a01, a02, a11, a12, a22 = 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
-        d0 = d1 = d2 = 0.0
-        for q in range(start[i], start[i + 1]):
-            j = index[q]
-            if kind[j] == DUMMY:
-                continue
-            r2 = distance2(pos, i, j)
-            if r2 == 0.0 or r2 >= re * re:
-                continue
-            f = c * weight(math.sqrt(r2), re) / r2
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0
-            e0 = a00 * dx + a01 * dy + a02 * dz  # M^-1 r (a02 = a12 = 0 in 2D)
-            e1 = a01 * dx + a11 * dy + a12 * dz
-            e2 = a02 * dx + a12 * dy + a22 * dz
-            # (div t)_a = sum_b d t_ab / d x_b
-            d0 += f * ((t[j, 0, 0] - t[i, 0, 0]) * e0 + (t[j, 0, 1] - t[i, 0, 1]) * e1)
-            d1 += f * ((t[j, 1, 0] - t[i, 1, 0]) * e0 + (t[j, 1, 1] - t[i, 1, 1]) * e1)
-            if dim == 3:
-                d0 += f * (t[j, 0, 2] - t[i, 0, 2]) * e2
-                d1 += f * (t[j, 1, 2] - t[i, 1, 2]) * e2
-                d2 += f * ((t[j, 2, 0] - t[i, 2, 0]) * e0 + (t[j, 2, 1] - t[i, 2, 1]) * e1
-                           + (t[j, 2, 2] - t[i, 2, 2]) * e2)
-        out[i, 0] = d0 / rho[k]
-        out[i, 1] = d1 / rho[k]
-        if dim == 3:
-            out[i, 2] = d2 / rho[k]
+            for b in range(dim):  # M^-1 r
+                mr[b] = 0.0
+                for e in range(dim):
+                    mr[b] += minv[i, b, e] * (pos[j, e] - pos[i, e])
+            for a in range(dim):  # (div t)_a = sum_b d t_ab / d x_b
+                tmp = 0.0
+                for b in range(dim):
+                    tmp += (t[j, a, b] - t[i, a, b]) * mr[b]
+                div[a] += f * tmp
+        for a in range(dim):
+            out[i, a] = div[a] / rho[k]
     return out
 
 
@@ -357,8 +336,8 @@ class ElastoPlastic:
     def acceleration(self, pos, stress, ratio, kind, material, surface, start, index) -> np.ndarray:
         """(n, dim) m/s^2: div(r s) / rho (:func:`stress_divergence`) at x^n, `surface` the free-surface flags."""
         t = wall_stress(pos, stress, ratio, kind, material, self.ep, start, index, self.re)
-        return stress_divergence(pos, t, kind, self.ep, material, self.rho, surface, start, index, self.re, self.n0,
-                                 CORRECTION_MIN_EIGEN)
+        minv = gradient_correction(pos, kind, surface, start, index, self.re, self.n0, CORRECTION_MIN_EIGEN)
+        return stress_divergence(pos, t, minv, kind, self.ep, material, self.rho, start, index, self.re, self.n0)
 
     def effective_pressure(self, pos, pressure, kind, material, start, index, pore_pressure) -> np.ndarray:
         """(n,) Pa: p' = Pbar + rho_top |g| l0 / 2 - p_w - u_e for elasto-plastic particles, 0 elsewhere. Pbar: the
