@@ -84,7 +84,7 @@ from .case import PORE_WATER_DENSITY, Case
 from .consolidation import overburden_stress
 from .jit import PRANGE
 from .operators import DUMMY, FLUID, distance2, gradient_correction, weight
-from .rheology import current_effective_stress, velocity_gradient
+from .rheology import pressure_effective_stress, velocity_gradient
 
 CORRECTION_MIN_EIGEN = 0.3  # corrective matrix where its smallest eigenvalue is at least this (rheology.py's value)
 
@@ -340,17 +340,11 @@ class ElastoPlastic:
         return stress_divergence(pos, t, minv, kind, self.ep, material, self.rho, start, index, self.re, self.n0)
 
     def effective_pressure(self, pos, pressure, kind, material, start, index, pore_pressure) -> np.ndarray:
-        """(n,) Pa: p' = Pbar + rho_top |g| l0 / 2 - p_w - u_e for elasto-plastic particles, 0 elsewhere. Pbar: the
-        neighbour-averaged pressure (rheology.current_effective_stress); rho_top |g| l0 / 2 the weight of the half
-        spacing over the free-surface particles' centres, where P = 0 (rho_top: the water's for wet sand, the sand's
-        for dry; as rheology.Rheology.granular_stress); p_w = rho_w |g| max(water_level - z, 0) and u_e for wet
-        sand only."""
-        n, dim = pos.shape
+        """(n,) Pa: p' = Pbar + rho_top |g| l0 / 2 - p_w - u_e for elasto-plastic particles, 0 elsewhere
+        (rheology.pressure_effective_stress, the granular model's; u_e for wet sand only)."""
         k = np.maximum(material, 0)
-        pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, np.zeros(n), 0.0)
-        rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
-        depth = np.maximum(self.level[k] - pos[:, dim - 1], 0.0)
-        out = pbar + 0.5 * self.l0 * self.g * rho_top - np.where(self.wet[k], PORE_WATER_DENSITY * self.g * depth, 0.0)
+        out = pressure_effective_stress(pos, pressure, kind, material, start, index, self.re, self.l0, self.g,
+                                        PORE_WATER_DENSITY * self.g, self.wet, self.rho, self.level)
         if pore_pressure is not None:
             out = out - np.where(self.wet[k], pore_pressure, 0.0)
         sel = (material >= 0) & (kind == FLUID) & self.ep[k]

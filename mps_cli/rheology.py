@@ -368,6 +368,21 @@ def current_effective_stress(pos, pressure, kind, start, index, re, level, rho_w
     return out
 
 
+def pressure_effective_stress(pos, pressure, kind, material, start, index, re, l0, g, rho_w_g, wet, rho, level):
+    """(n,) Pa: p' + u_e from the pressure, Pbar_i + rho_top g l0 / 2 less (wet) rho_w g max(level - z_i, 0), for
+    every particle (the caller keeps its materials'): Pbar_i the neighbour-averaged pressure
+    (:func:`current_effective_stress`); rho_top g l0 / 2 the weight of the half spacing over the free-surface
+    particles' centres, where the pressure equation puts P = 0 (rho_top the water's for wet materials, the
+    material's own for dry ones). Per material: `wet` (bool), `rho` (kg/m^3), `level` (m, the water level); g = |g|
+    (m/s^2), rho_w_g = rho_w |g| (Pa/m). The granular model's and the elasto-plastic sand's p'."""
+    n, dim = pos.shape
+    k = np.maximum(material, 0)
+    pbar = current_effective_stress(pos, pressure, kind, start, index, re, np.zeros(n), 0.0)
+    rho_top = np.where(wet[k], PORE_WATER_DENSITY, rho[k])
+    depth = np.maximum(level[k] - pos[:, dim - 1], 0.0)
+    return pbar + 0.5 * l0 * g * rho_top - np.where(wet[k], rho_w_g * depth, 0.0)
+
+
 # ------------------------------------------------------------------ granular kernels (module docstring)
 @njit(cache=True, inline="always")
 def _number_coefficient(p, inertial, d, rho_s, eta_f):
@@ -573,17 +588,15 @@ class Rheology:
         (the free surface is the water's). Materials with effective_pressure = "overburden" take instead the weight
         of their grains above, (rho - rho_w if wet) |g| times the depth below the material's surface in the
         particle's l0-wide column (consolidation.overburden_stress; the top particle at l0 / 2)."""
-        n, dim = pos.shape
+        n = pos.shape[0]
         zero = np.zeros(n)
         k = np.maximum(material, 0)
         if pressure is None or not self.from_pressure:
             out = zero
         else:
-            pbar = current_effective_stress(pos, pressure, kind, start, index, self.re, zero, 0.0)
-            g = self.rho_w_g / PORE_WATER_DENSITY  # |g|, m/s^2
-            rho_top = np.where(self.wet[k], PORE_WATER_DENSITY, self.rho[k])
-            depth = np.maximum(self.granular_level[k] - pos[:, dim - 1], 0.0)
-            out = pbar + 0.5 * self.l0 * g * rho_top - np.where(self.wet[k], self.rho_w_g * depth, 0.0)
+            out = pressure_effective_stress(pos, pressure, kind, material, start, index, self.re, self.l0,
+                                            self.rho_w_g / PORE_WATER_DENSITY, self.rho_w_g, self.wet, self.rho,
+                                            self.granular_level)
         if self.overburden.any():  # effective_pressure = "overburden": the weight above instead of the pressure
             ov = overburden_stress(pos, material, kind, self.overburden, self.overburden_weight, self.l0)
             out = np.where(self.overburden[k] & (material >= 0), ov, out)
