@@ -601,8 +601,10 @@ GRANULAR_KEYS = ("friction_angle", "limit_friction_angle", "reference_number", "
 GRANULAR_WET_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure", "water_level",
                      "constrained_modulus", "overburden_response")  # granular: only with pore_fluid = "water"
 ELASTOPLASTIC_KEYS = ("shear_modulus", "poisson_ratio", "friction_angle", "cohesion", "dilatancy_angle",
-                      "tension_cutoff", "initial_stress", "pressure_filter", "pore_fluid", "water_level", "consolidation_coefficient",
-                      "initial_pore_pressure_ratio", "initial_pore_pressure", "overburden_response")
+                      "tension_cutoff", "initial_stress", "pressure_filter", "pore_fluid", "water_level",
+                      "consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
+                      "overburden_response")
+ELASTOPLASTIC_WET_ONLY = tuple(k for k in GRANULAR_WET_ONLY if k in ELASTOPLASTIC_KEYS)  # only with pore water
 MODEL_KEYS = {"newtonian": (), "liquefied": LIQUEFIED_ONLY + LIQUEFIED_YIELD, "bingham": BINGHAM_ONLY,
               "granular": GRANULAR_KEYS, "elastoplastic": ELASTOPLASTIC_KEYS}
 PORE_WATER_DENSITY = 1000.0  # kg/m^3, rho_w of the effective stress (rho_sat - rho_w) g z
@@ -912,15 +914,12 @@ def parse_case(raw: dict, source: str = "<case>") -> Case:
     for m in materials:  # an elasto-plastic K0 state outside the yield starts the deposit at failure
         r = m.rheology
         if r.elastoplastic and r.initial_stress == "k0" and r.cohesion == 0.0:
-            k0 = r.poisson_ratio / (1.0 - r.poisson_ratio)
-            sin_phi = math.sin(math.radians(r.friction_angle))
-            # sqrt(J2) / p' of the K0 state: (1 - K0) / (1 + K0) in 2D, sqrt(3) (1 - K0) / (1 + 2 K0) in 3D
-            ratio = (1.0 - k0) / (1.0 + k0) if dim == 2 else math.sqrt(3.0) * (1.0 - k0) / (1.0 + 2.0 * k0)
-            if ratio > sin_phi:
-                warnings.append(f"materials.{m.name}.rheology.poisson_ratio: K0 = nu / (1 - nu) = {k0:.3g} lies "
-                                f"outside the yield of friction_angle = {r.friction_angle:g} deg (nu >= "
-                                f"{_poisson_at_yield(sin_phi, dim):.3g} keeps it inside); the initial state is "
-                                "returned to the yield surface: the deposit starts at failure")
+            nu_yield = _poisson_at_yield(math.sin(math.radians(r.friction_angle)), dim)
+            if r.poisson_ratio < nu_yield:  # K0 = nu / (1 - nu) grows with nu, the K0 state's sqrt(J2) / p' falls
+                warnings.append(f"materials.{m.name}.rheology.poisson_ratio: K0 = nu / (1 - nu) = "
+                                f"{r.poisson_ratio / (1.0 - r.poisson_ratio):.3g} lies outside the yield of "
+                                f"friction_angle = {r.friction_angle:g} deg (nu >= {nu_yield:.3g} keeps it inside); "
+                                "the initial state is returned to the yield surface: the deposit starts at failure")
     bodies = _bodies(ctx, raw.get("body"), dim, t["particles"]["spacing"], tank, blocks, sv["re_number_density"],
                      tm["end_time"], warnings)
     probes = _probes(ctx, raw.get("probe"), dim, t["particles"]["spacing"], tank)
@@ -1163,7 +1162,8 @@ def _check_pore_water(ctx: _Ctx, path: str, r: dict, density: float) -> None:
 
 
 def _poisson_at_yield(sin_phi: float, dim: int) -> float:
-    """The Poisson ratio whose K0 = nu / (1 - nu) state is on the cohesionless yield sqrt(J2) = sin(phi) p'."""
+    """The Poisson ratio whose K0 = nu / (1 - nu) state is on the cohesionless yield sqrt(J2) = sin(phi) p': the
+    K0 state's sqrt(J2) / p' is (1 - K0) / (1 + K0) in 2D (s_zz = 0) and sqrt(3) (1 - K0) / (1 + 2 K0) in 3D."""
     r3 = math.sqrt(3.0)
     k0 = (1.0 - sin_phi) / (1.0 + sin_phi) if dim == 2 else (r3 - sin_phi) / (r3 + 2.0 * sin_phi)
     return k0 / (1.0 + k0)
@@ -1184,14 +1184,10 @@ def _elastoplastic(ctx: _Ctx, path: str, raw, r: dict, density: float) -> Rheolo
     if wet:
         _check_pore_water(ctx, path, r, density)
     else:
-        for k in GRANULAR_WET_ONLY:
-            if k in raw and k in ELASTOPLASTIC_KEYS:
+        for k in ELASTOPLASTIC_WET_ONLY:
+            if k in raw:
                 ctx.fail(f"{p}.{k}", "only used with pore_fluid = \"water\"")
-    keys = {k: r[k] for k in ELASTOPLASTIC_KEYS}
-    if not wet:
-        for k in ("consolidation_coefficient", "water_level", "initial_pore_pressure_ratio", "initial_pore_pressure",
-                  "overburden_response"):
-            keys[k] = None
+    keys = {k: None if not wet and k in ELASTOPLASTIC_WET_ONLY else r[k] for k in ELASTOPLASTIC_KEYS}
     # wet: p' = Pbar - the hydrostatic pore pressure below water_level - u_e; the level resolves like the
     # effective_stress = "pressure" of the other models (_resolve_water_level)
     return Rheology(model="elastoplastic", effective_stress="pressure" if wet else None, **keys)

@@ -173,8 +173,8 @@ class CoupledStep:
                                                    p.viscosity, p.density, start, index, self.gravity, dt, None,
                                                    p.effective_pressure if marker is None else marker)
         else:  # one matrix for every component: kron(A, I) orders the unknowns r dim + d as well
-            A1, rhs1, rows, known = v.system(p.position, p.velocity if velocity is None else velocity, p.kind, p.viscosity, p.density, start, index,
-                                             self.gravity, dt)
+            A1, rhs1, rows, known = v.system(p.position, p.velocity if velocity is None else velocity, p.kind,
+                                             p.viscosity, p.density, start, index, self.gravity, dt)
             A, rhs = sp.kron(A1, sp.identity(dim), format="csr"), rhs1.reshape(-1)
         m = rows.size
         row_of = np.full(n, -1, dtype=np.int64)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
+from .elastoplastic import coefficient_at_rest
 from .operators import DUMMY, FLUID, WALL
 from .particles import build_particles, reference_speed
 from .stepper import Constants
@@ -148,7 +149,7 @@ def case_info(case: Case) -> str:
                         + (", u_e follows the overburden (undrained)" if r.overburden_response == "undrained" else ""))
             lines.append("    " + line)
         if r.elastoplastic:
-            k0 = r.poisson_ratio / (1.0 - r.poisson_ratio)
+            k0 = coefficient_at_rest(r.poisson_ratio)
             lines.append(f"    elastoplastic: G = {r.shear_modulus:g} Pa, nu = {r.poisson_ratio:g}; Mohr-Coulomb phi = "
                          f"{r.friction_angle:g} deg, c = {r.cohesion:g} Pa, psi = {r.dilatancy_angle:g} deg, tension "
                          f"cut-off {r.tension_cutoff:g} Pa; p' filtered over {r.pressure_filter:g} s; initial stress "

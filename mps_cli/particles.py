@@ -210,6 +210,7 @@ def build_particles(case: Case) -> Particles:
         u0, sigma0 = consolidation.initial_state(case, pos, material, kind)
     s0 = r0 = p0 = None
     if elastoplastic.active(case):  # the geostatic (K0) stress state of the elasto-plastic materials
+        # the initial state uses no neighbour radius: re and n0 (1.0 here) serve the step only
         s0, r0, p0 = elastoplastic.ElastoPlastic(case, 1.0, 1.0).initial_state(pos, material, kind, u0)
     return Particles(
         position=pos,

@@ -307,10 +307,11 @@ class Stepper:
                     acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, vel_n, p.kind, p.viscosity, p.density, start, index,
                                                   self.gravity, dt, acc_prev, marker)
-            if self.elastoplastic is not None:  # the velocity of the elastic increment: that of the solve
-                u_elastic = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
-            if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
+            # the solved velocity (before the last pressure gradient is taken off again): the bodies' viscous force
+            # and the elasto-plastic stress update (the velocity its elastic increment was taken with) use it
+            if bodies is not None or self.elastoplastic is not None:
                 u_solved = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
+            if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
                 bodies.viscous_force(p.position, u_solved, p.kind, p.viscosity, p.density, start, index, c.re_lap,
                                      c.n0_lap, c.lam, self.visc_mode, True)
         if bodies is not None:  # moving body particles to x(t_new), exactly
@@ -369,8 +370,8 @@ class Stepper:
             bodies.pressure_force(x_star, pressure, p.kind, near_s, near_i, c.re_n, c.n0)
             bodies.end_step(p)
             t = self._tick("bodies", t)
-        if self.elastoplastic is not None:  # the stress update with u^{n+1} at x^{n+1} (elastoplastic.py)
-            self._update_stress(p, dt, near_s, near_i, u_elastic)
+        if self.elastoplastic is not None:  # the stress update at x^{n+1} with the solve's velocity (elastoplastic.py)
+            self._update_stress(p, dt, near_s, near_i, u_solved)
             t = self._tick("stress", t)
 
         self._consolidate(p, dt, x_star, x_n, surface, start, index, t)
@@ -384,8 +385,8 @@ class Stepper:
                                                               p.stress, near_s, near_i, p.pore_pressure, dt,
                                                               p.effective_pressure)
         p.plastic_strain = p.plastic_strain + dgam
-        mine = e.selected(p.material, p.kind)
-        p.effective_pressure = p_eff if p.effective_pressure is None else np.where(mine, p_eff, p.effective_pressure)
+        # p.effective_pressure is set from the initial state on (build_particles, or this class's __init__)
+        p.effective_pressure = np.where(e.selected(p.material, p.kind), p_eff, p.effective_pressure)
         if p.pore_pressure is not None and deps.any():
             p.pore_pressure = e.dilatancy(p.pore_pressure, deps, p.material)
 

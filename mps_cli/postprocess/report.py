@@ -32,7 +32,9 @@ import numpy as np
 from . import forces as fo
 from . import front as fr
 from . import lateral as lt
-from .rundir import PostprocessError, Run, load_run
+from .deposit import STOP_SPEED
+from .rundir import PostprocessError, Run, _read, load_run
+from .stress import STOPPED_DEAD
 
 COLOURINGS = ("material", "pressure", "speed")
 
@@ -143,9 +145,6 @@ def _stopped(run: Run, g: dict) -> dict | None:
     the 99th percentile of its grains' mean speed over the last rate window (generic curves) below 1 mm/s
     (deposit.STOP_SPEED, granular) or 0.1 mm/s ("stopped dead", stress.STOPPED_DEAD, elasto-plastic); with the
     fraction of the elasto-plastic grains on the yield surface in the last snapshot."""
-    from .deposit import STOP_SPEED
-    from .stress import STOPPED_DEAD
-
     name = run.case.postprocess.get("material") if run.case.postprocess else None
     mats = {m.name: m for m in run.case.materials}
     m = mats.get(name) if name else next((x for x in run.case.materials if x.rheology.granular or
@@ -165,7 +164,6 @@ def _stopped(run: Run, g: dict) -> dict | None:
             g_ = f["snapshots"][run.snapshot_names[-1]]
             return g_["yield_ratio"][()] if "yield_ratio" in g_ else None
 
-        from .rundir import _read
         r = _read(run.path / "particles.h5", read)
         out["yielded_fraction_end"] = None if r is None else float(np.mean(r[grains] < 1.0))
     return out
