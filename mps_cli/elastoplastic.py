@@ -151,6 +151,16 @@ def stress_divergence(pos, t, minv, kind, ep, material, rho, start, index, re, n
     return out
 
 
+@njit(cache=True, inline="always")
+def _mean_diagonal(m, i):
+    """tr(m[i]) / dim of a per-particle dim x dim tensor: the part that dev takes off the diagonal."""
+    dim = m.shape[1]
+    tr = 0.0
+    for a in range(dim):
+        tr += m[i, a, a]
+    return tr / dim
+
+
 @njit(cache=True, parallel=PRANGE)
 def trial_increment(stress, grad, kind, material, ep, shear_modulus, dt):
     """(n, dim, dim) Pa: the hypoelastic trial increment dt (2 G dev D + W s - s W) (module docstring, 3.) of the fluid
@@ -162,10 +172,7 @@ def trial_increment(stress, grad, kind, material, ep, shear_modulus, dt):
         k = material[i]
         if kind[i] != FLUID or k < 0 or not ep[k]:
             continue
-        tr = 0.0
-        for a in range(dim):
-            tr += grad[i, a, a]
-        tr /= dim
+        tr = _mean_diagonal(grad, i)
         for a in range(dim):
             for b in range(dim):
                 d_ab = 0.5 * (grad[i, a, b] + grad[i, b, a]) - (tr if a == b else 0.0)
@@ -196,10 +203,7 @@ def return_map(trial, p_eff, kind, material, ep, shear_modulus, sin_phi, cohesio
         if kind[i] != FLUID or k < 0 or not ep[k]:
             continue
         t = np.zeros((dim, dim))
-        tt = 0.0
-        for a in range(dim):
-            tt += trial[i, a, a]
-        tt /= dim
+        tt = _mean_diagonal(trial, i)
         for a in range(dim):
             for b in range(dim):
                 t[a, b] = 0.5 * (trial[i, a, b] + trial[i, b, a]) - (tt if a == b else 0.0)
