@@ -181,5 +181,9 @@ from .sweep import sweep  # noqa: E402  (mps sweep; its work is in mps_cli/sweep
 
 main.add_command(sweep)
 
+from .validation.command import validate  # noqa: E402  (mps validate; the benchmarks are in mps_cli/validation/)
+
+main.add_command(validate)
+
 if __name__ == "__main__":  # pragma: no cover
     main()
