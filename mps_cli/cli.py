@@ -181,6 +181,37 @@ from .sweep import sweep  # noqa: E402  (mps sweep; its work is in mps_cli/sweep
 
 main.add_command(sweep)
 
+
+
+@main.command("schema")
+@click.option("--out", default=None, type=click.Path(dir_okay=False), metavar="FILE",
+              help="Write the schema to FILE instead of standard output.")
+@click.option("--validate", "cases", multiple=True, type=click.Path(dir_okay=False), metavar="CASE",
+              help="Check CASE (a TOML case file) against the schema instead; repeatable (needs jsonschema).")
+def schema(out, cases):
+    """Write the case format as JSON Schema (for editors that validate and complete TOML as it is typed).
+
+    Generated from the tables the parser checks against (mps_cli/case.py). Point an editor at it, e.g. the first
+    line `#:schema ./mps-case.schema.json` of a case file for VS Code's Even Better TOML (taplo).
+    """
+    from .schema import render, validate_files
+
+    if cases:
+        bad = validate_files(cases)
+        for line in bad:
+            click.echo(line, err=True)
+        if bad:
+            sys.exit(1)
+        click.echo(f"{len(cases)} case file(s) valid against the schema", err=True)
+        return
+    text = render()
+    if out:
+        Path(out).write_text(text)
+        click.echo(f"wrote {out}", err=True)
+    else:
+        click.echo(text, nl=False)
+
+
 from .validation.command import validate  # noqa: E402  (mps validate; the benchmarks are in mps_cli/validation/)
 
 main.add_command(validate)
