@@ -30,6 +30,7 @@ nav:
       - Post-processing and animation: user-guide/postprocess.md
       - Errors, stop and resume: user-guide/robustness.md
       - Parameter sweeps: sweeps.md
+  - The reference paper: reference-paper.md
   - Method: method.md
   - Rheology of liquefied sand: rheology.md
   - Validation:

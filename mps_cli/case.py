@@ -379,7 +379,7 @@ DENSITY_AVERAGES = ("pairwise", "particle")
 VISCOSITY_SCHEMES = ("explicit", "implicit")
 VISCOUS_PRESSURES = ("previous", "incremental", "none", "coupled")  # viscous.py: smoothed / raw grad P^n, none; coupled.py
 
-# default relaxation coefficient gamma per pressure source (MPS-NOTES.md; Tanaka & Masunaga 2010)
+# default relaxation coefficient gamma per pressure source (Tanaka & Masunaga 2010; docs/method.md, the pressure equation)
 DEFAULT_RELAXATION = {"number_density": 0.2, "mixed": 0.01}
 
 # One source of truth for every key of a case file: kind, default, check, unit and a one-line description.

@@ -51,7 +51,7 @@ def distance2(pos, i, j):
 def lattice_constants(re: float, l0: float, dim: int) -> tuple[float, float, int]:
     """n0, lambda (m^2) and neighbour count N0 of a full square/cubic lattice of spacing l0.
 
-    Computed for each radius separately (MPS-NOTES.md: normalising the
+    Computed for each radius separately (docs/method.md: normalising the
     Laplacian with the number-density n0 gives wrong pressures).
     """
     k = int(math.ceil(re / l0)) + 1

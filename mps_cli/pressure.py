@@ -7,7 +7,7 @@ equation for a fluid or wall particle i (kind 0 or 1) not on the free surface is
     c_ij = (2d / (n0_lap lambda)) w_lap(r_ij) * 2 / (rho_i + rho_j),
 
 i.e. ``-(1/rho) <lap P>_i + alpha P_i / dt^2 = b_i`` with the MPS Laplacian
-(Koshizuka & Oka 1996, eq. 13) and a pairwise density (MPS-NOTES.md, "Two
+(Koshizuka & Oka 1996, eq. 13) and a pairwise density (docs/method.md, "Two
 materials"). With ``density_average = "particle"`` the factor is 1/rho_i; the
 row is then multiplied by rho_i (``c_ij`` without density, ``rho_i b_i`` on
 the right, see :func:`scale_source`) so that the matrix stays symmetric. The

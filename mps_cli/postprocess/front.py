@@ -31,7 +31,7 @@ DAMBREAK_REFERENCES = {
     "koshizuka_oka": ("koshizuka_oka_1996_dambreak.csv", "mps", "Koshizuka & Oka (1996), MPS"),
 }
 ERROR_WINDOW = (0.4, 2.5)  # T range of the dam-break front error
-GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (MPS-NOTES)
+GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (docs/validation/dam-break.md)
 REST_WINDOW = DEFAULT_REST_WINDOW  # s, default window of the mean-velocity ("displacement rate") curves (case.py)
 
 

@@ -12,9 +12,9 @@ import numpy as np
 from .common import pyplot, run_case_file
 from .registry import Check, register
 
-# The experiment with the usual +0.175 shift in T for the gate's lift (MPS-NOTES, "Measuring the dam break
-# fairly"): an inviscid simulation runs ahead early on because the gate took time to lift. Unshifted, the front must
-# be no further from the experiment than the published MPS curve itself (13%).
+# The experiment is also compared with the usual +0.175 shift in T for the gate's lift (docs/validation/dam-break.md):
+# an inviscid simulation runs ahead early on because the gate took time to lift. Unshifted, the front must be no
+# further from the experiment than the published MPS curve itself (13%).
 MARTIN_MOYCE_SHIFTED = 0.10  # issue "The core": mean |dZ|/Z at most 10% over T in [0.4, 2.5]
 KOSHIZUKA_OKA = 0.05  # MPS against MPS on the same set-up
 OVERRIDES = {"quick": ("time.end_time=0.24", "output.vtu=false"), "full": ("time.end_time=0.30", "output.vtu=false")}
