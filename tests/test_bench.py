@@ -46,12 +46,3 @@ def test_bench_case_scaling_reports_each_spacing():
         assert r["case"] == "scaling hamada1998" and r["steps"] == 2 and r["ms_per_step"] > 0
         assert r["dt"] == 1e-3 * r["spacing"] / 0.01 and r["solver_iterations_mean"] > 0
         assert set(r["ms_per_phase"]) >= {"neighbours", "explicit", "assembly", "solve", "correction"}
-
-
-def test_particle_order_script_times_each_order():
-    """scripts/particle_order.py: the three orders timed from the mixed state (a smoke run, no timing asserted)."""
-    script = BENCH.parent / "particle_order.py"
-    out = subprocess.run([sys.executable, str(script), "--size", "2k", "--time", "0.005", "--steps", "2", "--repeat", "1"],
-                         check=True, capture_output=True, text=True, timeout=600).stdout
-    assert [line.split()[0] for line in out.splitlines()[1:]] == ["none", "cells", "random"]
-    assert all("ms/step" in line for line in out.splitlines()[1:])

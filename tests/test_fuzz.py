@@ -1,15 +1,13 @@
-"""The command line fuzzed (scripts/fuzz_cli.py): mutated shipped cases, random options to every command, and run
+"""The command line fuzzed (tests/fuzz_cli.py): mutated shipped cases, random options to every command, and run
 directories complete, killed, failed and damaged. Nothing ends in a traceback; every mutation that is wrong beyond
 doubt (another type, NaN / inf, a misspelt key) is refused by `mps info` with exit 2 and one line naming the file
-and the key. The separate, larger run: `python scripts/fuzz_cli.py` (1,000 case mutations; docs/user-guide)."""
+and the key. The separate, larger run: `python tests/fuzz_cli.py` (1,000 case mutations; docs/user-guide)."""
 
 from __future__ import annotations
 
 import pytest
 
-from .helpers import load_script
-
-fuzz = load_script("fuzz_cli")
+from . import fuzz_cli as fuzz
 
 
 def test_case_mutations_are_refused_with_one_line(tmp_path):

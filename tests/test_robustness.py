@@ -24,7 +24,7 @@ from mps_cli.output.hdf5 import read_snapshots
 from mps_cli.particles import build_particles
 from mps_cli.run import resume_run, run_case
 
-from .helpers import CASES, ROOT, load_script
+from .helpers import CASES, ROOT
 
 DAMBREAK = CASES / "dambreak.toml"
 # a tiny dam break: 10 x 20 fluid particles (518 in all), dt = 1 ms, a few ms of wall time per step
@@ -199,8 +199,10 @@ BASES = {name: tomllib.loads((CASES / f"{name}.toml").read_text()) for name in (
 
 
 def _fuzz_module():
-    """scripts/fuzz_cli.py, whose raw-TOML path helpers this property test shares."""
-    return load_script("fuzz_cli")
+    """tests/fuzz_cli.py, whose raw-TOML path helpers this property test shares."""
+    from . import fuzz_cli
+
+    return fuzz_cli
 
 
 _paths, _get = _fuzz_module().paths, _fuzz_module().get  # every (key or index) path of a raw TOML document

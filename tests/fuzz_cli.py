@@ -3,8 +3,8 @@
 directories. Nothing may end in a traceback; a mutation that is wrong beyond doubt must be refused by `mps info`
 with exit 2 and one line that names the file and the key, before any work.
 
-    python scripts/fuzz_cli.py                      # 1,000 case mutations, 300 option sets, run-directory damage
-    python scripts/fuzz_cli.py --cases 200 --options 100 --seed 7 --no-runs
+    python tests/fuzz_cli.py                      # 1,000 case mutations, 300 option sets, run-directory damage
+    python tests/fuzz_cli.py --cases 200 --options 100 --seed 7 --no-runs
 
 Prints one line per phase (counts), then every finding; exit 1 if there is any. tests/test_fuzz.py runs the same
 functions with fewer mutations. Seeded (numpy's default_rng): the same seed gives the same mutations.
