@@ -75,10 +75,11 @@ def value_at(times: np.ndarray, values: np.ndarray, t: float):
     return None if abs(times[i] - t) > 1e-6 or np.isnan(values[i]) else float(values[i])
 
 
-def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray):
+def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray, speed: float = STOP_SPEED):
     """(t_stop or None, p99 mean speed (m/s) over the last full window): the earliest snapshot time t such that over
-    [t, t + STOP_WINDOW] the 99th percentile of the grains' mean speed is below STOP_SPEED and the deposit's edge
-    `front` (m, per snapshot) moves less than STOP_FRONT."""
+    [t, t + STOP_WINDOW] the 99th percentile of the grains' mean speed is below `speed` (m/s; STOP_SPEED, or the
+    elasto-plastic sand's "stopped dead", postprocess.stress.STOPPED_DEAD) and the deposit's edge `front` (m, per
+    snapshot) moves less than STOP_FRONT."""
     times = np.asarray(times)
     v99 = p99_mean_speed(times, positions)
     full = np.flatnonzero(~np.isnan(v99))
@@ -87,6 +88,6 @@ def stop_time(times: np.ndarray, positions: list[np.ndarray], front: np.ndarray)
     back = window_back(times, STOP_WINDOW)
     for j in full:  # j: the window's end, i = back[j] its start
         i = int(back[j])
-        if v99[j] < STOP_SPEED and abs(front[j] - front[i]) < STOP_FRONT:
+        if v99[j] < speed and abs(front[j] - front[i]) < STOP_FRONT:
             return float(times[i]), float(v99[full[-1]])
     return None, float(v99[full[-1]])
