@@ -1,9 +1,5 @@
-#!/usr/bin/env python
 """A standing interfacial wave between two fluids of density ratio 1900/1000 in a closed box: the period against
 linear theory, the test of the pressure gradient at a density jump (the sand-water interface of hamada1998).
-
-    python scripts/interfacial_wave.py                         # l0 = 0.01 and 0.005 m, every scheme
-    python scripts/interfacial_wave.py --spacing 0.005 --set gradient_correction=false
 
 A heavy layer (1900 kg/m^3, depth h1 = 0.1 m) under a light one (1000 kg/m^3, depth h2 = 0.1 m) fills a closed
 box of width L = 0.4 m (rigid lid: no free surface). At t = 0 the interface is y = h1 + a cos(k x), k = pi / L
@@ -14,29 +10,26 @@ between rigid horizontal walls (Lamb 1932, Hydrodynamics, art. 231) gives the fr
 
 (T = 1.5875 s here). The measured interface amplitude a(t) is the cos(k x) Fourier coefficient of the heights of
 the particles that started in the heavy fluid's top row; a damped cosine A exp(-delta t) cos(omega t + phi) + c is
-fitted to it over the run. Both fluids have nu = 1e-6 m^2/s (the theory is inviscid; the heavy fluid's viscosity
-is the sand's only in hamada1998, and the buoyancy at the density jump is what this checks).
+fitted to it over 2.5 periods. Both fluids have nu = 1e-6 m^2/s (the theory is inviscid; the heavy fluid's viscosity
+is the sand's only in hamada1998, and the buoyancy at the density jump is what this checks). The case is built in
+memory (no case file). Other schemes: ``measure(l0, solver={"gradient_correction": False})``.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mps_cli.case import CaseError, apply_overrides, parse_case  # noqa: E402
-from mps_cli.operators import FLUID  # noqa: E402
-from mps_cli.particles import build_particles  # noqa: E402
-from mps_cli.simulation import Simulation  # noqa: E402
+from .registry import Check, register
 
 L, H1, H2, AMP, G = 0.4, 0.1, 0.1, 0.02, 9.8  # box width, layer depths, initial amplitude (m), gravity (m/s^2)
 RHO1, RHO2, NU = 1900.0, 1000.0, 1.0e-6  # heavy, light (kg/m^3); both kinematic viscosities (m^2/s)
+PERIOD_REL = 0.05  # issue "hamada1998, converged": the two-fluid validation's period within 5% of Lamb's
+MISFIT_FRACTION = 0.10  # the damped cosine describes the signal: rms misfit below 10% of the initial amplitude
+PERIODS = 2.5  # run length in theoretical periods
+SPACINGS = {"quick": (0.01,), "full": (0.01, 0.005)}  # l0 (m); the docs' table quotes both
 
 
 def theory_period(length=L, h1=H1, h2=H2, rho1=RHO1, rho2=RHO2, g=G) -> float:
@@ -47,6 +40,9 @@ def theory_period(length=L, h1=H1, h2=H2, rho1=RHO1, rho2=RHO2, g=G) -> float:
 
 
 def make_case(l0: float, end_time: float, solver: dict):
+    """The two-layer box at spacing `l0` (m) run to `end_time` (s), with [solver] keys `solver` over the defaults."""
+    from mps_cli.case import parse_case
+
     raw = {
         "case": {"name": "interfacial_wave"}, "particles": {"spacing": l0}, "physics": {"gravity": [0.0, -G]},
         "materials": {"heavy": {"density": RHO1, "kinematic_viscosity": NU},
@@ -56,6 +52,7 @@ def make_case(l0: float, end_time: float, solver: dict):
         "tank": {"min": [0.0, 0.0], "max": [L, H1 + H2], "open_top": False},
         "time": {"end_time": end_time, "step": 2e-3, "adaptive": True, "output_interval": 0.01},
         "solver": {"free_surface_threshold": 0.0, "clip_negative_pressure": False, **solver},
+        "output": {"vtu": False},
     }
     return parse_case(raw, "interfacial_wave")
 
@@ -63,6 +60,9 @@ def make_case(l0: float, end_time: float, solver: dict):
 def initial_particles(case, amplitude: float = AMP):
     """The case's particles with the interface moved to y = h1 + a cos(k x); returns (particles, tracked), tracked
     the indices of the heavy fluid's top row (within l0 below the interface)."""
+    from mps_cli.operators import FLUID
+    from mps_cli.particles import build_particles
+
     p = build_particles(case)
     k, l0 = math.pi / L, case.spacing
     fluid = p.kind == FLUID
@@ -83,23 +83,29 @@ def amplitude_of(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.linalg.lstsq(basis, y, rcond=None)[0][1])
 
 
+def damped_cosine(t, amp, delta, omega, phi, c):
+    """A exp(-delta t) cos(omega t + phi) + c (m), t in s."""
+    return amp * np.exp(-delta * t) * np.cos(omega * t + phi) + c
+
+
 def fit_damped_cosine(t: np.ndarray, a: np.ndarray, period_guess: float) -> dict:
-    """Fit A exp(-delta t) cos(omega t + phi) + c to a(t); returns period (s), damping delta (1/s), amplitude A (m)."""
+    """Fit A exp(-delta t) cos(omega t + phi) + c to a(t); returns period (s), damping delta (1/s), amplitude A (m),
+    the rms misfit (m) and the fitted parameters."""
     from scipy.optimize import curve_fit
 
-    def f(tt, amp, delta, omega, phi, c):
-        return amp * np.exp(-delta * tt) * np.cos(omega * tt + phi) + c
-
     p0 = [a[0], 0.1, 2 * math.pi / period_guess, 0.0, 0.0]
-    (amp, delta, omega, phi, c), _ = curve_fit(f, t, a, p0=p0, maxfev=20000)
-    resid = a - f(t, amp, delta, omega, phi, c)
+    params, _ = curve_fit(damped_cosine, t, a, p0=p0, maxfev=20000)
+    amp, delta, omega = params[:3]
+    resid = a - damped_cosine(t, *params)
     return {"period": 2 * math.pi / abs(omega), "damping": float(delta), "amplitude": float(abs(amp)),
-            "rms_misfit": float(np.sqrt(np.mean(resid ** 2)))}
+            "rms_misfit": float(np.sqrt(np.mean(resid ** 2))), "params": [float(v) for v in params]}
 
 
-def measure(l0: float = 0.01, periods: float = 2.5, solver: dict | None = None) -> dict:
-    """Run the wave for `periods` theoretical periods; returns the fitted period, its error against theory, the
-    damping and the amplitude history."""
+def measure(l0: float = 0.01, periods: float = PERIODS, solver: dict | None = None) -> dict:
+    """Run the wave for `periods` theoretical periods at spacing `l0` (m) with [solver] keys `solver`; returns the
+    fitted period, its error against theory, the damping and the amplitude history."""
+    from mps_cli.simulation import Simulation
+
     t_th = theory_period()
     case = make_case(l0, periods * t_th, solver or {})
     p, tracked = initial_particles(case)
@@ -111,35 +117,42 @@ def measure(l0: float = 0.01, periods: float = 2.5, solver: dict | None = None) 
     Simulation(case, p, on_output=cb).run()
     t, a = np.array(hist).T
     fit = fit_damped_cosine(t, a, t_th)
-    return {"l0": l0, "theory_period": t_th, **fit, "period_error": fit["period"] / t_th - 1.0,
-            "t": t.tolist(), "a": a.tolist()}
+    return {"l0": l0, "fluid_particles": int(np.count_nonzero(p.kind == 0)), "theory_period": t_th, **fit,
+            "period_error": fit["period"] / t_th - 1.0, "t": t.tolist(), "a": a.tolist()}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spacing", type=float, action="append", default=None, help="l0 (m), repeatable; default 0.01 0.005")
-    ap.add_argument("--periods", type=float, default=2.5, help="run length in theoretical periods (default 2.5)")
-    ap.add_argument("--set", dest="sets", action="append", default=None, metavar="KEY=VALUE",
-                    help="a [solver] key for one variant (repeat); default: the default scheme and the paper's gradient")
-    a = ap.parse_args(argv)
-    try:
-        variants = ([apply_overrides({}, [f"solver.{s}" for s in a.sets]).get("solver", {})] if a.sets
-                    else [{}, {"gradient_correction": False}])
-        for v in variants:
-            make_case(0.01, 1.0, v)  # a bad key or value: one line before any run
-    except CaseError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"theory (Lamb 1932, art. 231): T = {theory_period():.4f} s")
-    print("| solver | l0 (m) | period (s) | error | damping (1/s) | amplitude (m) | rms misfit (m) |")
-    print("|---|---|---|---|---|---|---|")
-    for v in variants:
-        for l0 in a.spacing or [0.01, 0.005]:
-            m = measure(l0, a.periods, v)
-            print(f"| {v or 'default'} | {l0} | {m['period']:.4f} | {100 * m['period_error']:+.1f}% | "
-                  f"{m['damping']:.3f} | {m['amplitude']:.4f} | {m['rms_misfit']:.4f} |", flush=True)
-    return 0
+@register("interfacial_wave", checks="period of a standing wave on a 1900 / 1000 kg/m^3 interface in a closed box",
+          source="Lamb 1932, Hydrodynamics, art. 231 (two layers between rigid lids)",
+          tolerance="period within 5%; damped-cosine rms misfit below 10% of the initial amplitude",
+          minutes={"quick": 0.5, "full": 5.0},  # full: the docs' 20 s (l0 = 0.01 m) + 4 min (0.005 m), one thread
+          docs="docs/validation/interfacial-wave.md")
+def run(tier: str, out: Path) -> list[Check]:
+    results = [measure(l0) for l0 in SPACINGS[tier]]
+    _plot(results, out / "interfacial_wave.png")
+    checks = []
+    for m in results:
+        at = f", l0 = {m['l0']:g} m"
+        checks += [Check.relative("period" + at, m["period"], m["theory_period"], PERIOD_REL, "s"),
+                   Check.at_most("rms misfit of the damped cosine" + at, m["rms_misfit"], MISFIT_FRACTION * AMP, "m")]
+    return checks
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _plot(results: list[dict], path: Path) -> None:
+    from .common import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
+    t_th = theory_period()
+    for k, m in enumerate(results):
+        t = np.array(m["t"])
+        ax.plot(t, m["a"], f"C{k}-", lw=1.0, label=f"mps-cli, l0 = {m['l0']:g} m: T = {m['period']:.4f} s "
+                f"({100 * m['period_error']:+.1f}%)")
+        ax.plot(t, damped_cosine(t, *m["params"]), f"C{k}:", lw=1.0)
+    t = np.linspace(0.0, PERIODS * t_th, 400)
+    ax.plot(t, AMP * np.cos(2 * math.pi * t / t_th), "k--", lw=0.8, label=f"Lamb (1932), undamped: T = {t_th:.4f} s")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("interface amplitude a (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
