@@ -9,14 +9,16 @@ the threads that have work, and two runs side by side were each measured 10-15
 times slower than alone (docs/performance.md, "A shared machine").
 
 So the workers wait passively (``OMP_WAIT_POLICY=PASSIVE``) when, as the run
-starts, the machine is already busy: another mps-cli process is alive (each
+starts, the machine is busy now: another mps-cli process is alive (each
 one leaves a marker file, named by its pid, in ``<tmp>/mps-cli-<uid>/`` while it
-lives), the 1-minute load average is at least the core count, or the other
-processes together used at least half a core over a short sample (0.2 s of
-/proc, Linux). The markers catch two runs started at the same instant: each
-writes its own before it looks, so both see the other (two identical runs
-sample /proc at the same moment, each while the other sleeps in its own sample,
-and the load average lags by a minute). A policy set in the environment is
+lives), or the other processes together used at least half a core over a short
+sample (0.2 s of /proc, Linux). The markers catch two runs started at the same
+instant: each writes its own before it looks, so both see the other (two
+identical runs sample /proc at the same moment, each while the other sleeps in
+its own sample). The 1-minute load average is read only where there is no
+/proc: it lags by a minute, so a run started just after another ended (a
+sweep's next run, a benchmark after a run) would wait passively on an idle
+machine and lose about 40% (docs/performance.md, "A shared machine"). A policy set in the environment is
 always kept. libgomp reads it when numba starts its threads,
 so `choose` must run before the first parallel kernel: `mps_cli.jit`, which
 every kernel module imports, calls it on import.
@@ -126,21 +128,21 @@ def other_runs() -> list[int]:
 
 def _busy_reason() -> str | None:
     """Why the machine counts as busy now (the module docstring), or None if it does not."""
-    cores = os.cpu_count() or 1
-    try:
-        load = os.getloadavg()[0]
-        if load >= cores:
-            return f"load average {load:.2f} >= {cores} cores"
-    except (AttributeError, OSError):  # no load average on this platform
-        pass
     others = other_processes_cores()  # also the pause in which a run started beside this one registers
-    if others is None:
+    if others is None:  # no /proc (not Linux): the 1-minute load average is all there is, though it lags
         time.sleep(SAMPLE_S)
     runs = other_runs()
     if runs:
         return f"{len(runs)} other mps-cli process(es) running (pid {', '.join(map(str, runs[:4]))})"
-    if others is not None and others >= BUSY_CORES:
-        return f"other processes use {others:.2f} cores (>= {BUSY_CORES})"
+    if others is not None:
+        return f"other processes use {others:.2f} cores (>= {BUSY_CORES})" if others >= BUSY_CORES else None
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+        if load >= cores:
+            return f"load average {load:.2f} >= {cores} cores (no /proc to sample)"
+    except (AttributeError, OSError):  # no load average on this platform
+        pass
     return None
 
 

@@ -63,3 +63,25 @@ def test_a_second_process_beside_a_live_one_waits_passively():
 def test_a_policy_in_the_environment_is_kept():
     env = dict(os.environ, OMP_WAIT_POLICY="active")
     assert _policy_of_new_process(env) == "ACTIVE"
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
+def test_a_run_just_after_another_spins_whatever_the_load_average(monkeypatch):
+    """Issue 41, back-to-back runs: the load average lags by a minute, so where /proc can be sampled it does not
+    decide; an idle sample and no other live run give the default (spinning) policy."""
+    monkeypatch.setattr(os, "getloadavg", lambda: (64.0, 64.0, 64.0))
+    monkeypatch.setattr(threads, "other_processes_cores", lambda sample_s=threads.SAMPLE_S: 0.0)
+    monkeypatch.setattr(threads, "other_runs", lambda: [])
+    assert threads._busy_reason() is None
+    monkeypatch.setattr(threads, "other_processes_cores", lambda sample_s=threads.SAMPLE_S: 1.0)
+    assert "other processes use 1.00 cores" in threads._busy_reason()
+
+
+def test_without_proc_the_load_average_decides(monkeypatch):
+    monkeypatch.setattr(threads, "other_processes_cores", lambda sample_s=threads.SAMPLE_S: None)
+    monkeypatch.setattr(threads, "other_runs", lambda: [])
+    monkeypatch.setattr(threads, "SAMPLE_S", 0.0)
+    monkeypatch.setattr(os, "getloadavg", lambda: (64.0, 64.0, 64.0))
+    assert "load average" in threads._busy_reason()
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert threads._busy_reason() is None
