@@ -388,47 +388,20 @@ def test_resume_drops_force_rows_past_the_snapshot(coarse_run, tmp_path):
 
 
 # --------------------------------------------------------------------------
-# SPHERIC Test 6, CI-sized
+# SPHERIC Test 6: the measure (the run against the reference is the benchmark, mps_cli/validation/spheric_test6.py,
+# its quick tier in tests/test_validate.py)
 # --------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def spheric_d8(tmp_path_factory):
-    """SPHERIC Test 6 at D/l0 = 8 to t U/D = 8, the CI-sized run (`time.step = 0.025`), compared by
-    scripts/spheric_test6.py with the reference (tests/data/spheric_test6_moving_square_re100_force.csv: the
-    finite-difference solution of the SPHERIC benchmark, Colagrossi et al.; its header gives the source)."""
-    from .helpers import load_script
-    s6 = load_script("spheric_test6")
-    out = tmp_path_factory.mktemp("spheric_d8") / "run"
-    run_case(load_case(SPHERIC, ["particles.spacing=0.125", "time.step=0.025"]), out, quiet=True)
-    r = s6.compare(out)
-    print(f"\nSPHERIC Test 6 at D/8: mean |error| of c_D {r['mare_cd_smoothed']:.1%} (every step {r['mare_cd_raw']:.0%}), "
-          f"viscous {r['mare_cd_v_smoothed']:.1%}; mean c_D over [2, 6] {r['mean_cd_steady']:.3f} (reference "
-          f"{r['mean_cd_steady_reference']:.3f}); pressure noise std c_D,p {r['noise_cd_p_std']:.2f}")
-    return r
+def test_spheric_test6_reference_and_its_moving_average():
+    """The reference reads as t, c_D,p, c_D,v (and their sum), and the centred moving average keeps a linear series
+    where the window fits inside it and leaves the reference within 2% of itself over t U/D in [1, 8] (the width's
+    choice, mps_cli/validation/spheric_test6.py)."""
+    from mps_cli.validation import spheric_test6 as s6
 
-
-def test_spheric_test6_drag_at_d_over_8(spheric_d8):
-    """SPHERIC Test 6 at D/8: the measures that the particles' pressure noise leaves alone.
-
-    Looser bounds than the 10% target of docs/validation/spheric-test6.md, which is for D/20 and finer: at D/8 the
-    boundary layer (D/sqrt(Re) = D/10) is under one spacing, so the viscous drag is low. Bounds: the mean of the
-    low-passed total c_D over t U/D in [2, 6] within 10% of the reference's, the viscous part's mean |relative
-    error| over [1, 8] <= 25%. Measured (2 threads): +3.3% / -1.0% / -3.9% and 13.7% / 13.2% / 14.2% with the
-    pressure solved to 1e-6 (the case) with the earlier and the current AMG hierarchy, and to 1e-10."""
-    r = spheric_d8
-    assert r["window"][0] == 1.0 and r["window"][1] > 7.8
-    assert r["mean_cd_steady"] == pytest.approx(r["mean_cd_steady_reference"], rel=0.10)
-    assert r["mare_cd_v_smoothed"] <= 0.25
-
-
-@pytest.mark.xfail(strict=False, reason="at D/8 the low-passed total drag carries the pressure noise (std of c_D,p "
-                   "2.1-3.6): its mean |error| over t U/D in [1, 8] is at the bound, 30.5% or 29.4% with the pressure "
-                   "solved to the case's 1e-6 (the same code and packages on two VMs' CPUs: the noise's realisation "
-                   "follows the floating-point path), and 39% solved to 1e-10 (docs/validation/spheric-test6.md)")
-def test_spheric_test6_total_drag_error_at_d_over_8(spheric_d8):
-    """The mean |relative error| of the low-passed total c_D over t U/D in [1, 8] at D/8 within 30%.
-
-    Passed (19.7%) while the pressure solve's hierarchy took every neighbour as a strong connection: that solve,
-    stopped at 1e-6, damped the pressure noise. Solved further the error grows (28% at 1e-8, 39% at 1e-10, both
-    hierarchies), so 19.7% was a property of the unconverged solve, not of the method at D/8; the noise is what
-    fails the bound (docs/validation/spheric-test6.md, "The solve's tolerance and the noise")."""
-    assert spheric_d8["mare_cd_smoothed"] <= 0.30
+    ref = s6.read_reference()
+    assert len(ref["t"]) > 2000 and np.allclose(ref["cd"], ref["cd_p"] + ref["cd_v"])
+    t = np.linspace(0.0, 8.0, 801)
+    inner = (t > 0.2) & (t < 7.8)
+    assert np.allclose(s6.moving_average(t, 3.0 * t + 1.0, s6.SMOOTH)[inner], (3.0 * t + 1.0)[inner])
+    w = (ref["t"] >= s6.WINDOW[0]) & (ref["t"] <= s6.WINDOW[1])
+    low = s6.moving_average(ref["t"], ref["cd"], s6.SMOOTH)
+    assert np.mean(np.abs(low[w] - ref["cd"][w]) / ref["cd"][w]) < 0.02
