@@ -254,96 +254,6 @@ def test_incomplete_last_snapshot_is_skipped(good_run):
     assert list(run.times) == [0.0, 0.5] and run.skipped == ["000002"]
 
 
-def test_slope_windows_script_reads_the_three_windows(tmp_path):
-    """scripts/slope_windows.py on a synthetic profile: 30 deg from x = 0.1 to 0.35 m, 10 deg behind it, A at
-    0.3 m displaced by 0.2 m (flow towards -x). The fixed window 0-0.3 m behind A (x 0.3-0.6) sees mostly the
-    10 deg part, the displaced one (x 0.1-0.4) mostly the 30 deg part, the steepest 0.1 m is the 30 deg part."""
-    post = tmp_path / "run" / "post"
-    post.mkdir(parents=True)
-    x = np.arange(0.01, 1.0, 0.02)
-    t30, t10 = math.tan(math.radians(30.0)), math.tan(math.radians(10.0))
-    h = np.where(x < 0.35, 0.1 + t30 * (x - 0.1), 0.1 + t30 * 0.25 + t10 * (x - 0.35))
-    with (post / "profile.csv").open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["x_m", "distance_from_upstream_m", "elevation_m_t=0", "elevation_m_t=2.0"])
-        for xi, hi in zip(x, h):
-            w.writerow([xi, 1.0 - xi, "", hi if xi > 0.1 else ""])
-    (post / "summary.json").write_text(json.dumps({"lateral": {
-        "config": {"boundary_a_m": 0.3, "flow_direction": -1.0},
-        "metrics": [{"time": 2.0, "disp_a": 0.2}]}}))
-    out = subprocess.run([sys.executable, str(Path(__file__).resolve().parent.parent / "scripts" / "slope_windows.py"),
-                          str(tmp_path / "run")], check=True, capture_output=True, text=True).stdout
-    t, disp, fixed, displaced, steepest, at = (float(v) for v in out.splitlines()[1].split())
-    assert (t, disp) == (2.0, 0.2)
-    assert 10.0 <= fixed < 16.0 and 25.0 < displaced <= 30.0
-    assert steepest == pytest.approx(30.0, abs=0.05) and 0.1 <= at <= 0.25
-    missing = subprocess.run([sys.executable, str(Path(__file__).resolve().parent.parent / "scripts" / "slope_windows.py"),
-                              str(tmp_path / "none")], capture_output=True, text=True)
-    assert missing.returncode == 2 and "mps postprocess" in missing.stderr and "Traceback" not in missing.stderr
-
-
-def test_pressure_noise_late_mode_runs_from_the_last_snapshot(tmp_path_factory):
-    """scripts/pressure_noise.py --late RUN_DIR: a few steps from the run's last snapshot, one line per material
-    (a smoke test on the dam-break validation run; the the docs' figures are from hamada1998_liquefied)."""
-    run = cached_run(tmp_path_factory, CASES / "dambreak.toml", DAMBREAK_VALIDATION)
-    script = Path(__file__).resolve().parent.parent / "scripts" / "pressure_noise.py"
-    out = subprocess.run([sys.executable, str(script), "--late", str(run), "--steps", "4"],
-                         check=True, capture_output=True, text=True).stdout
-    assert "4 steps of" in out and "from t = 0.24 s" in out and "the last 2" in out
-    line = next(ln for ln in out.splitlines() if ln.strip().startswith("water:"))
-    rms = float(line.split("change ")[1].split(" Pa")[0])
-    assert 0.0 < rms < 1e4  # Pa: a dam break's pressure changes, and not absurdly
-
-
-def test_liquefied_tradeoff_script_fits_and_counts(tmp_path):
-    """scripts/liquefied_tradeoff.py on three synthetic post-processed runs on the line disp_a = 0.3 - 0.004 slope:
-    the least-squares line is that line (0.200 m at 25 deg), one point (24 deg, 0.204 m) lies outside the disp_a
-    band (0.22-0.30 m) and none inside both; a run without the asked time is a one-line error, exit 2."""
-    runs = []
-    for k, s in enumerate([5.0, 10.0, 24.0]):
-        post = tmp_path / f"r{k}" / "post"
-        post.mkdir(parents=True)
-        (post / "summary.json").write_text(json.dumps({"lateral": {"metrics": [
-            {"time": 10.0, "disp_a": 0.3 - 0.004 * s, "slope": s, "plateau": 0.01}]}}))
-        runs.append(str(post.parent))
-    script = Path(__file__).resolve().parent.parent / "scripts" / "liquefied_tradeoff.py"
-    png = tmp_path / "t.png"
-    out = subprocess.run([sys.executable, str(script), *runs, "--record", "none", "--out", str(png)],
-                         check=True, capture_output=True, text=True).stdout
-    assert "disp_a = 0.300 -0.0040 slope" in out and "at 25 deg it gives 0.200 m" in out
-    assert "points inside both bands: 0 of 3" in out and png.stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, str(script), runs[0], "--record", "none", "--time", "2", "--out", str(png)],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "no metrics at t = 2 s" in bad.stderr and "Traceback" not in bad.stderr
-    record = subprocess.run([sys.executable, str(script), "--out", str(png)], check=True, capture_output=True,
-                            text=True).stdout  # the project's record of measured variants reads
-    assert "the case: (none)" in record
-
-
-def test_rest_noise_script_ranges_and_medians(tmp_path):
-    """scripts/rest_noise.py on a synthetic curves.csv: speeds of k mm/s at t = k * 0.5 s (k = 0..6); over
-    1-2 s (k = 2, 3, 4) the fastest is 2.00-4.00 (3.00) mm/s, and the mean-velocity columns, empty before 1 s,
-    are read where given; a span without snapshots is a one-line error, exit 2."""
-    post = tmp_path / "run" / "post"
-    post.mkdir(parents=True)
-    cols = ["time_s", "max_material_speed_m_s", "p99_material_speed_m_s", "max_material_rate_m_s",
-            "p99_material_rate_m_s"]
-    with (post / "curves.csv").open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for k in range(7):
-            v = k * 1e-3
-            w.writerow([k * 0.5, v, v / 2, "" if k < 2 else v / 4, "" if k < 2 else v / 5])
-    script = Path(__file__).resolve().parent.parent / "scripts" / "rest_noise.py"
-    out = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--from", "1", "--to", "2"],
-                         check=True, capture_output=True, text=True).stdout
-    assert "3 snapshots; fastest 2.00-4.00 (3.00); p99 1.00-2.00 (1.50)" in out
-    assert "mean-velocity fastest 0.50-1.00 (0.75); mean-velocity p99 0.40-0.80 (0.60)" in out
-    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--from", "5"], capture_output=True,
-                         text=True)
-    assert bad.returncode == 2 and "no snapshot between 5 and inf s" in bad.stderr and "Traceback" not in bad.stderr
-
-
 # --------------------------------------------------------------------------
 # Resolution-independent measures: fixed windows of ground, not particle counts
 # --------------------------------------------------------------------------
@@ -410,17 +320,13 @@ def test_summary_states_the_windows_and_definitions(tmp_path):
     assert set(cfg["definitions"]) == {"displacement", "disp_a", "plateau", "profile", "slope"}
 
 
-def _convergence_script():
-    from .helpers import load_script
-    return load_script("convergence")
-
-
 ROOT_DIR = Path(__file__).resolve().parent.parent
 
 
 def test_convergence_order_and_richardson_estimate():
     """f(h) = 0.2 - 3 h^1.5 sampled at three spacings: the observed order is 1.5 and the estimate 0.2."""
-    conv = _convergence_script()
+    from mps_cli.validation import hamada1998 as conv
+
     h = [0.01, 0.00625, 0.005]
     p, f_inf = conv.observed_order(h, [0.2 - 3.0 * x ** 1.5 for x in h])
     assert p == pytest.approx(1.5, abs=1e-6) and f_inf == pytest.approx(0.2, abs=1e-9)
@@ -430,9 +336,8 @@ def test_convergence_order_and_richardson_estimate():
 def test_convergence_profile_difference_removes_the_initial_offset():
     """Two synthetic profiles on different bins whose initial heights differ by l0/2 (as at two spacings) and whose
     elevation changes differ by 3 mm at x = 0.5 m only: the difference is 3 mm there, the offset taken out."""
-    import numpy as np
+    from mps_cli.validation import hamada1998 as conv
 
-    conv = _convergence_script()
     x1, x2 = np.linspace(0.0, 1.0, 51), np.linspace(0.0, 1.0, 101)
     change = lambda x: 0.05 * np.sin(np.pi * x)  # noqa: E731
     r1 = {"profile_x": x1, "profile": [np.full(51, 0.295), 0.295 + change(x1) + 0.003 * (np.abs(x1 - 0.5) < 1e-9)]}
@@ -441,20 +346,16 @@ def test_convergence_profile_difference_removes_the_initial_offset():
     assert d == pytest.approx(0.003, abs=1e-9) and at == pytest.approx(0.5)
 
 
-def test_convergence_script_on_the_tiny_spreading_case(tmp_path):
-    """scripts/convergence.py runs the tiny case at two spacings and writes its table, figure and checks."""
+def test_convergence_study_on_the_tiny_spreading_case(tmp_path):
+    """hamada1998.convergence_study runs the tiny case at two spacings and writes its table, figure and checks."""
+    from mps_cli.validation.hamada1998 import convergence_study
+
     out = tmp_path / "conv"
-    res = subprocess.run([sys.executable, str(ROOT_DIR / "scripts" / "convergence.py"),
-                          str(ROOT_DIR / "tests" / "data" / "spreading_tiny.toml"), "--spacings", "0.02", "0.01",
-                          "--times", "0.2", "-o", str(out)], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    summary = convergence_study(out, ROOT_DIR / "tests" / "data" / "spreading_tiny.toml", (0.02, 0.01), times=[0.2])
     for f in ("convergence.csv", "convergence.md", "convergence.json", "convergence.png"):
         assert (out / f).is_file(), f
-    summary = json.loads((out / "convergence.json").read_text())
-    assert [r["l0_m"] for r in summary["rows"]] == [0.02, 0.01]
-    pair = summary["finest_pair"][0]
+    saved = json.loads((out / "convergence.json").read_text())
+    assert [r["l0_m"] for r in saved["rows"]] == [0.02, 0.01] == [c[0] for c in summary["curves"]]
+    pair = saved["finest_pair"][0]
     assert pair["time"] == 0.2 and {"curve_max_diff_m", "curve_max_diff_behind_corner_m",
                                     "profile_change_max_diff_m"} <= set(pair)
-    again = subprocess.run([sys.executable, str(ROOT_DIR / "scripts" / "convergence.py"), str(tmp_path / "nope.toml"),
-                            "--spacings", "0.01"], capture_output=True, text=True)
-    assert again.returncode == 2 and "Traceback" not in again.stderr
