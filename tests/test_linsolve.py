@@ -59,6 +59,25 @@ def test_amg_with_several_levels(system):
     assert it < 60  # Jacobi-CG needs several hundred here; multigrid must do far better
 
 
+def test_amg_repeats_itself_bit_for_bit(system):
+    """Two set-ups of the same matrix give the same hierarchy and answer, bit for bit: pyamg draws its spectral
+    radius estimates from numpy's global generator, which the set-up seeds (and puts back, so a caller's random
+    stream is not disturbed)."""
+    A, b, x0 = system
+    out = []
+    for _ in range(2):
+        np.random.seed(None)  # whatever state the caller left
+        s = make_solver("amg", 1e-10, 500)
+        s.max_coarse = 20
+        out.append(s.solve(A, b, np.zeros_like(b))[0])
+    assert np.array_equal(out[0], out[1])
+    np.random.seed(5)
+    make_solver("amg", 1e-10, 500).solve(A, b, np.zeros_like(b))
+    after = np.random.rand()
+    np.random.seed(5)
+    assert after == np.random.rand()
+
+
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
 @pytest.mark.parametrize("name", sorted(SOLVERS))
 def test_columns_solved_together_are_those_solved_alone(system, name, k):
