@@ -9,9 +9,10 @@ across the slab's centre line, carry the same force in the flow direction within
 times; behind a pile the surface moves less than HELD of what it moves without the piles, and between the piles at
 least as far as without them (the flow the piles hold back goes through the gap).
 
-Quick tier: a smoke run: the slab with its piles to QUICK_END s (past the force's peak, at about 0.2 s), no run
-without them. Checks: it runs to the end with no particle lost, the flow pushes each pile in the flow direction, and
-the two piles' largest 0.05-s mean forces agree within SYMMETRY.
+Quick tier: a regression guard, not a validation: the slab with its piles to QUICK_END s (through the force's peak,
+the 0.05 s before 0.225 s), no run without them. Checks: it runs to the end with no particle lost, each pile's
+largest 0.05-s mean force towards -x within PEAK_TOL of the figure the docs record (RECORDED_PEAK), and the two piles'
+peaks within SYMMETRY of each other.
 
 Design-code estimate (for context only; the code is written for field-scale lateral flow, not for a 1 g model):
 Japan Road Association (2002), Specifications for Highway Bridges, Part V Seismic Design, the provision for the
@@ -44,7 +45,11 @@ BIN = 3  # the force profiles in bins of this many spacings
 SYMMETRY = 0.10  # the two piles' forces within 10% of their mean (the case is symmetric about its centre line)
 HELD = 0.5  # behind a pile the surface moves less than half of what it moves without the piles (the docs: 0.19)
 BEHIND_X0 = 0.575  # m, initial x of the surface just upstream of the piles (they stand at x = 0.5 m)
-QUICK_END = 0.3  # s
+QUICK_END = 0.25  # s
+# The largest 0.05-s mean force on each pile, N (0.2-0.25 s): docs/validation/piles-3d.md, "Force against time"
+# (docs/figures/hamada1998_piles_table.txt); the quick tier's run gave 50.360 N on both piles again on 2026-12-23
+RECORDED_PEAK = 50.36
+PEAK_TOL = 0.05  # a regression band: 5% (the per-step force scatters by about 2 N about its 0.05-s mean)
 NO_VTU = "output.vtu=false"
 
 
@@ -256,11 +261,12 @@ def analyse_piles(piles_dir: Path, no_piles_dir: Path | None, figures: Path, win
           source="the set-up's symmetry and the run without piles (an example: no measured pile force); the JRA "
                  "(2002) lateral-flow estimate for context",
           tolerance="full: the two piles' force within 10% at 1 / 1.5 / 2 s; behind a pile < 0.5 x the displacement "
-                    "without piles, between them >= it; quick: a smoke run to 0.3 s (no particle lost, force towards "
-                    "-x, the two piles' peak within 10%)",
-          # quick measured on the 2-core machine, one thread; full estimated from the docs (567 s and 606 s, two
-          # threads: about 35 min on one)
-          minutes={"quick": 3.0, "full": 35}, docs="docs/validation/piles-3d.md")
+                    "without piles, between them >= it; quick: to 0.25 s, each pile's peak 0.05-s mean force "
+                    "within 5% of the recorded 50.36 N (a regression guard), the two within 10%",
+          # quick estimated: 0.3 s took 402 s (193 steps) on one thread with the 2-core machine oversubscribed
+          # (load 5), about 0.7 s a step alone (the docs: 0.41 s on two threads), so 0.25 s about 2.5 min; full
+          # estimated from the docs (567 s and 606 s on two threads: about 35 min on one)
+          minutes={"quick": 2.5, "full": 35}, docs="docs/validation/piles-3d.md")
 def run(tier: str, out: Path) -> list[Check]:
     case = case_path(CASE)
     if tier == "quick":
@@ -278,8 +284,10 @@ def run(tier: str, out: Path) -> list[Check]:
     if tier == "quick":
         checks.append(Check.at_least("simulated time", float(run_p.times[-1]), QUICK_END - 1e-9, "s"))
         peak_a, peak_b = float(np.nanmax(fa["mean"])), float(np.nanmax(fb["mean"]))
-        checks.append(Check.at_least(f"{na}: largest 0.05-s mean force towards -x", peak_a, 0.0, "N"))
-        checks.append(Check.at_least(f"{nb}: largest 0.05-s mean force towards -x", peak_b, 0.0, "N"))
+        checks.append(Check.relative(f"{na}: largest 0.05-s mean force towards -x (recorded)", peak_a, RECORDED_PEAK,
+                                     PEAK_TOL, "N"))
+        checks.append(Check.relative(f"{nb}: largest 0.05-s mean force towards -x (recorded)", peak_b, RECORDED_PEAK,
+                                     PEAK_TOL, "N"))
         checks.append(Check.at_most(f"|{na} - {nb}| / mean, largest 0.05-s mean force",
                                     abs(peak_a - peak_b) / (0.5 * (peak_a + peak_b)), SYMMETRY))
         return checks
