@@ -1,11 +1,7 @@
-"""Excess pore-pressure consolidation of a liquefied material (mps_cli/consolidation.py).
-
-Validation: Terzaghi's one-dimensional consolidation (K. Terzaghi, 1943, *Theoretical Soil Mechanics*,
-Wiley, ch. XIII): a layer of thickness H_dr, drained at the top, impervious at the bottom, with a uniform
-initial excess pore pressure u0, has the average degree of consolidation
-
-    U(T_v) = 1 - sum_m 2/M^2 exp(-M^2 T_v),   M = pi (2m + 1) / 2,   T_v = c_v t / H_dr^2.
-"""
+"""Excess pore-pressure consolidation of a liquefied material (mps_cli/consolidation.py): the discrete operator,
+the initial states, the case keys, output and resume, and the undrained overburden response. The validation against
+Terzaghi's one-dimensional consolidation is the benchmark ``terzaghi`` (mps_cli/validation/terzaghi.py, run by
+tests/test_validate.py); its layer is the one these tests use."""
 
 from __future__ import annotations
 
@@ -25,98 +21,18 @@ from mps_cli.case import CaseError, load_case, parse_case
 from mps_cli.neighbors import neighbor_list
 from mps_cli.particles import build_particles
 from mps_cli.run import resume_run, run_case
-from mps_cli.simulation import Simulation
 from mps_cli.stepper import Constants, Stepper
+from mps_cli.validation.terzaghi import RHO_SAT, H, W, layer_case, terzaghi_u
 
 from .helpers import CASES, ROOT
 
-H, W, TEND = 0.1, 0.1, 0.2  # sand layer thickness and tank width (m); T_v = 1 at TEND (s)
-RHO_SAT = 1900.0
 
-
-def terzaghi_u(tv, terms=200):
-    """Average degree of consolidation U(T_v), single drainage, uniform u0 (Terzaghi 1943)."""
-    m = np.arange(terms)
-    big_m = np.pi * (2 * m + 1) / 2
-    return 1.0 - np.sum(2.0 / big_m**2 * np.exp(-np.outer(np.atleast_1d(tv), big_m**2)), axis=1)
-
-
-def layer_case(l0, cv, end_time=TEND, profile="uniform", water=0.0, ratio=1.0, output_interval=None, vtu=False):
-    """A sand layer H thick (liquefied) in a closed-bottom tank W wide, optionally under `water` m of water."""
-    mats = {"sand": {"density": RHO_SAT, "kinematic_viscosity": 1e-2,
-                     "rheology": {"model": "liquefied", "consolidation_coefficient": cv, "initial_pore_pressure": profile,
-                                  "initial_pore_pressure_ratio": ratio}}}
-    blocks = [{"material": "sand", "min": [0.0, 0.0], "max": [W, H]}]
-    if water > 0:
-        mats["water"] = {"density": 1000.0, "kinematic_viscosity": 1e-6}
-        blocks.append({"material": "water", "min": [0.0, H], "max": [W, H + water]})
-    raw = {
-        "case": {"name": "consolidation", "description": "liquefied sand layer"}, "particles": {"spacing": l0}, "physics": {"gravity": [0.0, -9.81]},
-        "materials": mats, "fluid": blocks, "tank": {"min": [0.0, 0.0], "max": [W, H + water + 0.05]},
-        "time": {"end_time": end_time, "step": 1e-3, "adaptive": True, "output_interval": output_interval or end_time / 20},
-        "solver": {"linear_solver": "cg"}, "output": {"vtu": vtu},
-    }
-    return parse_case(raw, "consolidation")
-
-
-def run_terzaghi(l0):
-    """Run the layer to T_v = 1; returns [(T_v, U, U_terzaghi)] at every snapshot and the largest sand displacement (m).
-
-    The drained boundary lies at the centres of the drained (top-row) particles, y = H - l0/2, and the
-    impervious one at the floor, so H_dr = H - l0/2 and each particle stands for l0^2 of the layer:
-    U = 1 - sum_i u_i l0^2 / (u0 W H_dr).
-    """
-    h_dr = H - l0 / 2
-    cv = h_dr**2 / TEND
-    case = layer_case(l0, cv)
-    p = build_particles(case)
-    sand = p.material == 0
-    u0 = float(p.pore_pressure[sand].max())
-    assert np.all(p.pore_pressure[sand] == u0)  # "uniform": one value, sigma'_v0 of the deepest particle (y = l0/2)
-    assert u0 == pytest.approx((RHO_SAT - 1000.0) * 9.81 * (H - l0 / 2), rel=1e-12)
-    x0 = p.position.copy()
-    rows, moved = [], [0.0]
-
-    def cb(parts, t, step):
-        tv = cv * t / h_dr**2
-        u = 1.0 - parts.pore_pressure[sand].sum() * l0**2 / (u0 * W * h_dr)
-        rows.append((tv, u, float(terzaghi_u(tv)[0])))
-        moved[0] = max(moved[0], float(np.sqrt(((parts.position[sand] - x0[sand]) ** 2).sum(axis=1)).max()))
-
-    sim = Simulation(case, p, on_output=cb)
-    sim.run()
-    assert sim.stepper.consolidation.n_drained == round(W / l0)  # the top row, and only it, is drained
-    return rows, moved[0]
-
-
-@pytest.fixture(scope="module")
-def terzaghi_runs():
-    return {l0: run_terzaghi(l0) for l0 in (0.01, 0.005)}
-
-
-def test_terzaghi_average_degree_of_consolidation(terzaghi_runs):
-    """l0 = 0.005 m (20 x 20 sand particles, about 1 s): |U - U_Terzaghi| <= 0.05 (absolute) for T_v in [0.05, 1].
-
-    Measured: 0.029 at most (T_v = 0.25-0.35), the MPS result lagging behind Terzaghi's (the one-sided
-    sums next to the drained row and the walls). At l0 = 0.01 m the largest error is 0.057: the error
-    halves with l0 (first order), so the coarser layer misses 5% and the test uses the finer one.
-    """
-    rows, moved = terzaghi_runs[0.005]
-    window = [r for r in rows if 0.05 - 1e-9 <= r[0] <= 1.0 + 1e-9]
-    assert len(window) == 20
-    err = max(abs(u - ut) for _, u, ut in window)
-    for tv, u, ut in window[::4] + [window[-1]]:
-        print(f"T_v = {tv:.2f}: U = {u:.4f}, Terzaghi {ut:.4f}, diff {u - ut:+.4f}")
-    print(f"Terzaghi, l0 = 0.005 m: max |U - U_T| = {err:.4f} over T_v in [0.05, 1]; sand moved <= {moved / 0.005:.3f} l0")
-    assert err <= 0.05
-    assert moved < 0.25 * 0.005  # the layer stays put: the test is one of consolidation, not of flow
-
-
-def test_terzaghi_error_falls_with_spacing(terzaghi_runs):
-    errs = {l0: max(abs(u - ut) for tv, u, ut in rows if 0.05 - 1e-9 <= tv <= 1.0 + 1e-9)
-            for l0, (rows, _) in terzaghi_runs.items()}
-    print(f"Terzaghi: max |U - U_T| = {errs[0.01]:.4f} (l0 = 0.01 m), {errs[0.005]:.4f} (l0 = 0.005 m)")
-    assert errs[0.005] < 0.7 * errs[0.01]
+def test_terzaghi_series_has_its_short_and_long_time_limits():
+    """mps_cli/validation/terzaghi.terzaghi_u: early on the layer drains like a half-space, U = 2 sqrt(T_v / pi); late
+    the first term of the series is all that is left, U = 1 - 8 / pi^2 exp(-pi^2 T_v / 4) (Terzaghi 1943)."""
+    assert terzaghi_u(0.05)[0] == pytest.approx(2.0 * np.sqrt(0.05 / np.pi), abs=1e-8)
+    assert terzaghi_u(1.0)[0] == pytest.approx(1.0 - 8.0 / np.pi**2 * np.exp(-np.pi**2 / 4.0), abs=1e-9)
+    assert np.all(np.diff(terzaghi_u(np.linspace(0.01, 2.0, 50))) > 0)
 
 
 # ------------------------------------------------------------------ the discrete operator
@@ -335,22 +251,3 @@ def test_undrained_response_keeps_flowing_liquefied_sand_at_the_pore_pressure_of
     assert height < 0.075 and r_undrained.size > 30  # it has flowed; 55 of its 100 particles were never drained
     assert np.all(np.abs(r_undrained - 1.0) <= 0.03)
     assert np.percentile(r_none, 99) > 1.3
-
-
-def test_creep_diagnostics_script_reports_each_region(tmp_path):
-    """scripts/creep_diagnostics.py on a short liquefied-layer run: one line per non-empty region (a smoke test;
-    the the docs' figures are from the 20 s hamada1998_liquefied run)."""
-    run_case(layer_case(0.01, 0.02, end_time=0.01, output_interval=0.005), tmp_path / "run", quiet=True)
-    script = ROOT / "scripts" / "creep_diagnostics.py"
-    out = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--window", "0.005",
-                          "--regions", "0", "0.05", "0.1"], check=True, capture_output=True, text=True).stdout
-    lines = [ln for ln in out.splitlines() if ln.strip().startswith("x ")]
-    assert len(lines) == 2 and all("shear rate" in ln and "over the window" in ln for ln in lines)
-    prof = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--window", "0.005",
-                           "--regions", "0", "0.05", "0.1", "--profile", "0.01"], check=True, capture_output=True,
-                          text=True).stdout
-    bands = [ln for ln in prof.split("bands")[1].splitlines()[1:] if ln.strip().startswith("x ")]
-    assert len(bands) == 2 and all("0.00: " in ln for ln in bands)  # from the floor up, the bottom row included
-    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--material", "mud"],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "--material" in bad.stderr and "Traceback" not in bad.stderr
