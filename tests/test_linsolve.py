@@ -69,7 +69,7 @@ def test_amg_repeats_itself_bit_for_bit(system):
         np.random.seed(None)  # whatever state the caller left
         s = make_solver("amg", 1e-10, 500)
         s.max_coarse = 20
-        out.append(s.solve(A, b, np.zeros_like(b))[0])
+        out.append(s.solve(A.copy(), b, np.zeros_like(b))[0])  # a new matrix each step (pyamg caches on it)
     assert np.array_equal(out[0], out[1])
     np.random.seed(5)
     make_solver("amg", 1e-10, 500).solve(A, b, np.zeros_like(b))
