@@ -406,76 +406,22 @@ def test_newtonian_runs_write_no_effective_viscosity(tmp_path):
 
 
 # ------------------------------------------------------------------ validation: Liu & Mei (1989) slump
-BIN = 5  # columns (of width l0) averaged into one height: a single column's top particle is only good to l0/2
-MIDDLE = (0.25, 0.75)  # the middle of the deposit, as fractions of the front position x_N
-HEIGHT_TOLERANCE = 0.10  # relative, the issue's target
-STOPPED_SPEED = 0.02  # m/s: "stopped" = every particle slower than this over the last 0.5 s (the collapse peaks at
-#                       0.6 m/s; sqrt(g H0) = 1.7 m/s); the residual is the particle-scale noise of MPS (docs/validation/bingham-slump.md)
+# cases/bingham_slump.toml against Liu & Mei's deposit is the benchmark mps_cli/validation/bingham_slump.py (its quick
+# tier in tests/test_validate.py, the filtered shear rate in its full tier); here its measure on a built deposit.
+def test_deposit_profile_reads_a_liu_mei_heap():
+    """Particles stacked in l0-wide columns up to the Liu & Mei profile: the deposit's columns, front and heights
+    come back (to l0/2 of a column's top particle) and the measure's front is the last column's right edge."""
+    from mps_cli.validation.bingham_slump import deposit_profile, liu_mei
 
-
-def deposit_profile(position, l0):
-    """(x_c, h, x_N): column centres (m) and surface heights (m, top particle centre + l0/2) of the deposit, the
-    contiguous run of occupied l0-wide columns from the wall at x = 0, and its front x_N (m, the right edge of
-    the last occupied column: the most advanced particle still attached to the bulk, to l0/2)."""
-    col = np.floor(position[:, 0] / l0 + 1e-9).astype(int)
-    top = np.full(col.max() + 1, -np.inf)
-    np.maximum.at(top, col, position[:, 1])
-    empty = ~np.isfinite(top)
-    k = int(np.argmax(empty)) if empty.any() else len(top)
-    xc = (np.arange(k) + 0.5) * l0
-    return xc, top[:k] + 0.5 * l0, k * l0
-
-
-def front(position, l0):
-    """x (m) of the most advanced particle of the deposit (:func:`deposit_profile`)."""
-    x_n = deposit_profile(position, l0)[2]
-    return float(position[position[:, 0] < x_n, 0].max())
-
-
-def liu_mei(x, x_n, tau_y, rho, g):
-    """Final shallow-layer Bingham profile h(x) = sqrt(2 tau_y (x_N - x) / (rho g)) (Liu & Mei 1989, JFM 207:505)."""
-    return np.sqrt(np.maximum(2.0 * tau_y * (x_n - x) / (rho * g), 0.0))
-
-
-@pytest.mark.parametrize("overrides, front_limit", [
-    ([], 1.0),
-    # the filtered shear rate (solver.shear_rate_filter, rheology.py): measured 4.3% and 0.8 mm of front motion in
-    # the last second (unfiltered: 5.8%, 6.8 mm), so it must stop to within 0.2 l0
-    (["solver.shear_rate_filter=0.25"], 0.2),
-], ids=["instantaneous", "filtered"])
-def test_bingham_slump_stops_on_the_liu_mei_profile(tmp_path, overrides, front_limit):
-    """cases/bingham_slump.toml: the deposit's surface, in 5-column bins over the middle half of the deposit
-    [0.25, 0.75] x_N, within 10% of Liu & Mei's h(x) with x_N the simulated front, and the flow stopped (the
-    front particle moves less than front_limit l0 in the last second)."""
-    case = load_case(CASES / "bingham_slump.toml", overrides)
-    m = run_case(case, tmp_path / "run", quiet=True)
-    static, snaps = read_snapshots(tmp_path / "run" / "particles.h5", fields=("position", "velocity"))
-    fluid = static["kind"] == 0
-    mud = case.materials[0]
-    tau_y, rho, g, l0 = mud.rheology.yield_stress, mud.density, abs(case.gravity[1]), case.spacing
-    t_end, _, last = snaps[-1]
-    xc, h, x_n = deposit_profile(last["position"][fluid], l0)
-    nb = len(xc) // BIN
-    xb = xc[: nb * BIN].reshape(nb, BIN).mean(axis=1)
-    hb = h[: nb * BIN].reshape(nb, BIN).mean(axis=1)
-    tb = liu_mei(xc[: nb * BIN], x_n, tau_y, rho, g).reshape(nb, BIN).mean(axis=1)
-    mid = (xb > MIDDLE[0] * x_n) & (xb < MIDDLE[1] * x_n)
-    err = (hb - tb) / tb
-    speeds = [np.linalg.norm(s["velocity"][fluid], axis=1).max() for t, _, s in snaps if t >= t_end - 0.5 - 1e-9]
-    front_1s = [front(s["position"][fluid], l0) for t, _, s in snaps if abs(t - (t_end - 1.0)) < 1e-9]
-    # mass: the shallow-layer deposit of the same area would end at x_N = (3 H0 L0 / (2 sqrt(2a)))^(2/3), a = tau/(rho g)
-    b = case.blocks[0]
-    x_mass = (3 * (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]) / (2 * math.sqrt(2 * tau_y / (rho * g)))) ** (2 / 3)
-    print(f"\nbingham slump: x_N = {x_n:.3f} m (mass-conserving theory {x_mass:.3f} m), "
-          f"h(x) - Liu & Mei over [{MIDDLE[0]}, {MIDDLE[1]}] x_N: max {np.abs(err[mid]).max():.1%}, mean {err[mid].mean():+.1%}; "
-          f"bins: {' '.join(f'{x:.3f}:{e:+.3f}' for x, e in zip(xb, err))}; max speed over the last 0.5 s "
-          f"{max(speeds):.4f} m/s; front particle moved {front(last['position'][fluid], l0) - front_1s[0]:.4f} m in the last 1 s; {m['steps']} steps, "
-          f"{m['wall_seconds']:.1f} s wall")
-    assert m["completed"] and m["frozen_particles"] == 0
-    assert mid.sum() >= 6
-    assert np.abs(err[mid]).max() <= HEIGHT_TOLERANCE, err[mid]
-    assert max(speeds) < STOPPED_SPEED
-    assert front(last["position"][fluid], l0) - front_1s[0] < front_limit * l0  # in the last second
+    l0, x_n, tau, rho, g = 0.01, 0.8, 78.48, 1000.0, 9.81
+    cols = (np.arange(int(x_n / l0)) + 0.5) * l0
+    h = liu_mei(cols, x_n, tau, rho, g)
+    pos = np.array([(x, (k + 0.5) * l0) for x, hx in zip(cols, h) for k in range(max(int(hx / l0), 1))])
+    pos = np.vstack([pos, [[1.1, 0.005]]])  # a detached particle beyond an empty column: not in the deposit
+    xc, top, front, tip = deposit_profile(pos, l0)
+    assert front == pytest.approx(x_n) and tip == pytest.approx(cols[-1]) and len(xc) == len(cols)
+    assert np.all(np.abs(top - h) <= l0 + 1e-12)
+    assert liu_mei(0.0, x_n, tau, rho, g) == pytest.approx(np.sqrt(2 * 0.008 * x_n), rel=1e-3)
 
 
 # ------------------------------------------------------------------ liquefied: Mohr-Coulomb yield from effective stress
