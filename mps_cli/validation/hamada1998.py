@@ -31,13 +31,14 @@ CASE = "hamada1998.toml"
 TIMES = (1.0, 1.5, 2.0)  # s, the case's [postprocess] times (the paper's Fig. 3a)
 NO_VTU = "output.vtu=false"
 
-# Quick tier. Recorded 2026-12-23 (commit dfefe0b's solver) by `NUMBA_NUM_THREADS=1 mps validate hamada1998 --tier
-# quick` (the run: `mps run cases/hamada1998.toml --set particles.spacing=0.01 --set output.vtu=false`; 8478
-# particles, 2741 steps). The run-to-run spread over the thread count: the same run with NUMBA_NUM_THREADS=2 gave
-# the same positions bit for bit at every snapshot (measured 2026-12-23), so the 1 cm is headroom for other
-# machines and library versions, not for noise between runs here.
+# Quick tier. Recorded 2026-12-23 with the solver of commit 669fb41 by `NUMBA_NUM_THREADS=1 mps validate hamada1998
+# --tier quick` (its run: `mps run cases/hamada1998.toml --set particles.spacing=0.01 --set output.vtu=false`; 8478
+# particles, 2742 steps). Run-to-run spread: the same run on two numba threads gives the same positions bit for bit;
+# before commit 50bedbf seeded the AMG set-up's random start vectors, the same run gave figures up to 3.9 mm away
+# (0.2172 / 0.1747 / 0.1734 m at A, 0.0356 / 0.0821 / 0.1611 m on the plateau): the effect of a perturbation at
+# round-off, well inside the 1 cm.
 QUICK_OVERRIDES = ("particles.spacing=0.01", NO_VTU)
-RECORDED = {"disp_a": (0.2172, 0.1747, 0.1734), "plateau": (0.0356, 0.0821, 0.1611)}  # m at TIMES
+RECORDED = {"disp_a": (0.21952, 0.17850, 0.17730), "plateau": (0.03575, 0.08266, 0.16216)}  # m at TIMES
 RECORDED_TOL = 0.01  # m: the issue: "a quick-tier benchmark at 0.01 m with its recorded figures (within 1 cm)"
 
 # Full tier: the study the docs quote (docs/validation/hamada1998.md; docs/figures/hamada1998_convergence_table.txt)
@@ -274,7 +275,8 @@ def _at(res, t: float) -> dict:
                  "study's finest run, l0 = 0.0035 m (docs/validation/hamada1998.md)",
           tolerance="quick: within 1 cm of the recorded figures; full: l0 = 0.005 m within 10% or 1 cm of "
                     "l0 = 0.0035 m, the surface curve within 1.5 cm behind the corner at A",
-          # quick measured on the 2-core machine, one thread (74 s run beside another run, + measures); full
+          # quick measured on the 2-core machine, one thread (the run 74 s beside another run; 131 s in all with the
+          # machine oversubscribed); full
           # estimated from the docs' study (99 + 383 + 966 s, and 1403 s on two threads for 0.0035 m: about
           # 2400 s on one), the runs one after the other
           minutes={"quick": 1.4, "full": 65}, docs="docs/validation/hamada1998.md")

@@ -147,9 +147,10 @@ def plot(path: Path, comparisons: dict) -> None:
           source="the 2D run (cases/hamada1998.toml with the 3D file's scheme), l0 = 0.02 m",
           tolerance="full: displacement at A and surface profile within 10% of 2D (0.1 and 0.3 m slabs); quick: a "
                     "smoke run to 0.3 s (runs to the end, no particle lost, the early profile within 10%)",
-          # quick measured on the 2-core machine, one thread; full estimated from the docs (2D 26 s, the 0.1 m slab
-          # 504 s, the 0.3 m slab 1,417 s, each beside another run)
-          minutes={"quick": 2.0, "full": 33}, docs="docs/validation/three-d.md")
+          # quick measured on the 2-core machine, one thread, with the machine oversubscribed (load 4-5): 228 s (the
+          # 3D run 224 s, 191 steps); full estimated from the docs (2D 26 s, the 0.1 m slab 504 s, the 0.3 m slab
+          # 1,417 s, each beside another run)
+          minutes={"quick": 3.8, "full": 33}, docs="docs/validation/three-d.md")
 def run(tier: str, out: Path) -> list[Check]:
     if tier == "quick":
         widths, extra = (None,), [f"time.end_time={QUICK_END}"]
