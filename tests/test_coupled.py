@@ -12,8 +12,6 @@ from mps_cli.operators import FLUID, lattice_constants
 from mps_cli.particles import build_particles
 from mps_cli.simulation import Simulation
 
-from .helpers import load_script
-
 CASES = Path(__file__).resolve().parent.parent / "cases"
 
 
@@ -97,7 +95,7 @@ def test_the_coupled_step_holds_a_very_viscous_layer_at_its_overburden_row_by_ro
     P = 0): each row's mean pressure over the layer's mid part within 0.5 rho g l0 (7 Pa) of it at every
     snapshot from 0.1 to 0.3 s, and the layer at rest. Row by row, because a pressure that alternates row by row
     keeps a correct mean. The split step lets the lower half's mean swing between 0 and 2.6 times the overburden
-    (docs/limitations.md, "Granular deposits creep"; python scripts/coupled_layer.py)."""
+    (docs/limitations.md, "Granular deposits creep")."""
     rows, length = 8, 0.2
     case = _layer(50.0, rows=rows, length=length)
     p = build_particles(case)
@@ -176,48 +174,43 @@ def test_the_coupled_step_refuses_bodies():
 
 def test_the_drained_slope_runs_with_the_coupled_step_and_its_pressures_are_read(tmp_path):
     """A smoke run of cases/granular_drained_slope.toml through the coupled step (coarse, l0 = 0.025 m, 0.05 s)
-    and scripts/granular_slope.py --pressure on it (docs/limitations.md, "Granular deposits creep"): the granular
-    rows, the two materials and the diagnostic's columns. At rest after a few steps the free water's pressure is
-    hydrostatic within 25% (the snapshot is early and coarse: a smoke bound, not the validation)."""
-    import subprocess
-    import sys
+    and the slope's pressure measures on it (mps_cli/validation/granular_drained_slope.series; docs/limitations.md,
+    "Granular deposits creep"). At rest after a few steps the free water's pressure is hydrostatic within 25% (the
+    snapshot is early and coarse: a smoke bound, not the validation)."""
+    from mps_cli.run import run_case
+    from mps_cli.validation.granular_drained_slope import series, slope_table
 
     run = tmp_path / "slope"
-    subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(CASES / "granular_drained_slope.toml"),
-                    "--set", "particles.spacing=0.025", "--set", "solver.viscous_pressure=\"coupled\"",
-                    "--set", "time.output_interval=0.025", "--end-time", "0.05", "--out", str(run), "-q"],
-                   check=True, timeout=600)
-    out = subprocess.run([sys.executable, str(CASES.parent / "scripts" / "granular_slope.py"), str(run),
-                          "--pressure", "--every", "0.025"], check=True, capture_output=True, text=True,
-                         timeout=600).stdout
-    assert "p' / buoyant weight" in out
-    last = [c.strip() for c in out.strip().splitlines()[-1].split("|")[1:-1]]
-    assert float(last[0]) == pytest.approx(0.05)
-    assert abs(float(last[4]) - 1.0) < 0.25
+    run_case(load_case(CASES / "granular_drained_slope.toml",
+                       ["particles.spacing=0.025", "solver.viscous_pressure=\"coupled\"", "time.output_interval=0.025",
+                        "time.end_time=0.05", "output.vtu=false"]), run, quiet=True)
+    rows = series(run, every=0.025, pressure=True)
+    assert rows[-1]["t"] == pytest.approx(0.05)
+    assert abs(rows[-1]["water"] - 1.0) < 0.25
+    assert "p' / buoyant weight" in slope_table(run, every=0.025, pressure=True)
 
 
 def test_the_dry_collapse_deposit_stops_in_the_published_time_with_the_coupled_step():
     """The dry a = 0.5 glass-bead collapse (cases/granular_collapse.toml's mu(I) beads, coarse: L0 = 20 l0 at l0 =
     0.01 m, to 2 s) through the coupled step, without the shear-rate filter (its lag slows the collapse: with
-    T_f = 0.03 s the deposit stops from 0.90 s): the issue's figures (tests/data/granular_collapse.md) for the
+    T_f = 0.03 s the deposit stops from 0.90 s): the issue's figures (mps_cli/data/granular_collapse.md) for the
     run-out (1.2 a - 2.3 a), the surviving top (H0 within one spacing), the steepest slope (the repose angle
     atan(mu_s) + 2 deg) and the stop (the 99th percentile of the grains' mean speed over [t, t + 1 s] below 1 mm/s
-    and the front within 2 mm, scripts/granular_collapse.py) within 2.5-5 sqrt(H0/g) ("flow stops after about 3
+    and the front within 2 mm, mps_cli/validation/granular_collapse.py) within 2.5-5 sqrt(H0/g) ("flow stops after about 3
     sqrt(H0/g)", Lube et al. 2005). Measured: stopped from 0.50 s (snapshots every 0.05 s), 4.95 sqrt(H0/g), r = 1.80
     a, H_inf = 0.996 H0, steepest 19.0 deg. The split step creeps
     at 2.5 mm/s at this spacing and does not stop (docs/limitations.md, "Granular deposits creep")."""
-    mod = load_script("granular_collapse")
-    m = mod.measure(0.5, cells=20, l0=0.01, end_time=2.0,
-                    overrides=["solver.viscous_pressure=\"coupled\"", "solver.shear_rate_filter=0"])
+    from mps_cli.postprocess.deposit import STOP_SPEED
+    from mps_cli.validation import granular_collapse as gc
+
+    m = gc.measure(0.5, cells=20, l0=0.01, end_time=2.0,
+                   overrides=["solver.viscous_pressure=\"coupled\"", "solver.shear_rate_filter=0"])
     print(f"\ncoupled, dry a = 0.5 at l0 = 0.01 m: stopped at {m['t_stop']} s ({m['t_stop_over_t_ref']} sqrt(H0/g)), "
           f"p99 mean speed last 1 s {1e3 * m['p99_mean_speed_last']:.3f} mm/s, r/a {m['runout_over_a']:.2f}, "
           f"H_inf/H0 {m['H_inf'] / m['H0']:.3f}, steepest {m['max_slope_deg']:.1f} deg")
-    assert m["t_stop"] is not None
-    assert 2.5 <= m["t_stop_over_t_ref"] <= 5.0
-    assert m["p99_mean_speed_last"] < 1e-3
-    assert 1.2 * 0.5 <= m["runout"] <= 2.3 * 0.5
-    assert abs(m["H_inf"] - m["H0"]) <= m["l0"]
-    assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
+    failed = [c for c in gc.checks(m, stop=True) if not c.passed]  # the benchmark's bands (granular_collapse.py)
+    assert not failed, failed
+    assert m["p99_mean_speed_last"] < STOP_SPEED
 
 
 def test_the_coupled_step_runs_through_the_fast_phase_of_a_tall_collapse():
@@ -226,8 +219,9 @@ def test_the_coupled_step_runs_through_the_fast_phase_of_a_tall_collapse():
     the free-fall speed from H0, sqrt(2 g H0) = 2.8 m/s. With the Rhie-Chow coefficient read from rho (1 + nu dt /
     l0^2) instead of the momentum matrix's diagonal it blew up at 0.30 s (+-150 kPa beside close pairs, speeds to
     84 m/s; coupled.py). Measured: the fastest particle at 2.3 m/s."""
-    mod = load_script("granular_collapse")
-    case = mod.make_case(2.0, cells=20, l0=0.01, end_time=0.36, overrides=["solver.viscous_pressure=\"coupled\""])
+    from mps_cli.validation.granular_collapse import make_case
+
+    case = make_case(2.0, cells=20, l0=0.01, end_time=0.36, overrides=["solver.viscous_pressure=\"coupled\""])
     p = build_particles(case)
     grains = p.kind == FLUID
     h0 = float(p.position[grains, 1].max() + 0.5 * case.spacing)

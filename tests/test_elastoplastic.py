@@ -1,6 +1,8 @@
 """The elasto-plastic sand (``rheology.model = "elastoplastic"``, mps_cli/elastoplastic.py): its return mapping and
-objective stress rate against their closed forms, its stress divergence against a linear field, its case keys, and a
-coarse sand block at rest that must keep its K0 stress state and stand still (docs/validation/elastoplastic.md)."""
+objective stress rate against their closed forms, its stress divergence against a linear field, its case keys, its
+state in the output and on resume, and a 3D block that keeps its K0 state. The block at rest in 2D, the strip footing,
+the drained slope, the incline and the dry collapses are benchmarks (mps_cli/validation/elastoplastic_*.py, run by
+tests/test_validate.py; docs/validation/elastoplastic.md)."""
 
 from __future__ import annotations
 
@@ -13,8 +15,8 @@ from mps_cli import elastoplastic as ep
 from mps_cli.case import CaseError, case_to_dict, load_case, parse_case
 from mps_cli.operators import FLUID, WALL
 from mps_cli.particles import build_particles
-from mps_cli.postprocess.stress import at_rest_state
 from mps_cli.stepper import Stepper
+from mps_cli.validation.elastoplastic_at_rest import K_REL, k0
 
 from .helpers import ROOT
 
@@ -129,33 +131,6 @@ def test_stress_divergence_of_a_linear_field(at_rest_coarse):
     assert not a[p.kind == WALL].any()
 
 
-@pytest.fixture(scope="module")
-def at_rest_run(tmp_path_factory):
-    """cases/elastoplastic_at_rest.toml as shipped (l0 = 1 cm, 800 grains) to 2 s: about 40 s."""
-    from mps_cli.run import run_case
-
-    run = tmp_path_factory.mktemp("at_rest") / "rest"
-    run_case(load_case(AT_REST, ["time.end_time=2.0"]), run, quiet=True)
-    return at_rest_state(run, t=2.0)
-
-
-def test_at_rest_block_holds_k0(at_rest_run):
-    """Issue item 1: the interior's sigma'_h / sigma'_v within 10% of K0 = nu / (1 - nu) = 0.4286 (measured 0.433 at
-    2 s, 0.439 at 3 s: docs/validation/elastoplastic.md; mps_cli/postprocess/stress.py's measure), nothing of the
-    interior on the yield surface. A rate law cannot: its deviatoric stress follows the strain rate, K = 1 at rest.
-    (At l0 = 2 cm, 10 rows, K reaches 0.63: the boundary rows' disturbance fills the block.)"""
-    assert at_rest_run["K"] == pytest.approx(0.3 / 0.7, rel=0.10)
-    assert at_rest_run["yielded"] == 0.0
-
-
-@pytest.mark.xfail(strict=True, reason="not met: 0.132 mm/s at 2 s with the split step (the free-surface row "
-                   "jiggles; 0.071 mm/s with solver.viscous_pressure = \"coupled\", whose K drifts 12% by 3 s): "
-                   "docs/validation/elastoplastic.md")
-def test_at_rest_block_stands_still(at_rest_run):
-    """Issue item 1: the 99th percentile of the grains' mean speed over [1, 2] s below 0.1 mm/s ("stopped dead")."""
-    assert at_rest_run["p99_mean_speed"] < 1e-4
-
-
 def _raw(**rheology):
     raw = load_case.__globals__["load_raw"](AT_REST)
     raw["materials"]["sand"]["rheology"].update(rheology)
@@ -208,24 +183,6 @@ def test_dilatancy_is_a_pore_pressure_source():
     deps = np.array([1e-4, 0.0, 1e-4])
     e_oed = 2 * 2e6 * 0.7 / 0.4
     assert np.allclose(e.dilatancy(u, deps, material), [100.0 - e_oed * 1e-4, 100.0, 100.0])
-
-
-FOOTING = ROOT / "cases" / "elastoplastic_footing.toml"
-
-
-def test_footing_reaches_prandtl(tmp_path):
-    """Issue item 2: a rigid strip footing (B = 10 l0) pressed into a weightless Tresca soil: the bearing pressure
-    read from the soil under the base peaks within 10% of Prandtl's (2 + pi) c and never exceeds it by more than 10%
-    (a limit load; Prandtl 1920). Measured: 4.79 c at 12.5 mm of settlement (-6.8%; docs/validation/elastoplastic.md).
-    To 2.5 s (12.5 mm), about 60 s."""
-    from mps_cli.postprocess.stress import footing_pressure
-    from mps_cli.run import run_case
-
-    run = tmp_path / "footing"
-    run_case(load_case(FOOTING, ["time.end_time=2.5"]), run, quiet=True)
-    q = footing_pressure(run)["q_soil"] / 1000.0  # c = 1 kPa
-    prandtl = 2.0 + math.pi
-    assert 0.90 * prandtl <= np.nanmax(q) <= 1.10 * prandtl
 
 
 def test_stress_state_is_written_and_a_resumed_run_is_exact(tmp_path):
@@ -285,7 +242,7 @@ def test_three_d_block_keeps_k0():
         (x[:, 2] > 0.04) & (x[:, 2] < 0.08)
     s, pe = p.stress, p.effective_pressure
     k = (pe - 0.5 * (s[:, 0, 0] + s[:, 1, 1]))[inner].sum() / (pe - s[:, 2, 2])[inner].sum()
-    assert k == pytest.approx(0.3 / 0.7, rel=0.10)
+    assert k == pytest.approx(k0(0.3), rel=K_REL)  # the 2D benchmark's tolerance
     assert np.abs(np.trace(s, axis1=1, axis2=2)).max() < 1e-9
     assert st.viscous.direct_fallbacks == 0
 

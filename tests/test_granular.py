@@ -1,6 +1,7 @@
-"""The granular (mu(I)) rheology: the law itself, the dilatancy's pore-pressure source, the case keys, and the dry
-column collapse against the published run-out envelope (tests/data/granular_collapse.md, whose sources are Lube et
-al. 2005, Lajeunesse et al. 2005, Sarlin et al. 2021, Lagree et al. 2011; parameters of Jop et al. 2006)."""
+"""The granular (mu(I)) rheology: the law itself, the dilatancy's pore-pressure source, the case keys, the coupled
+viscous term, the deposit measures and the granular state in the output. The dry collapse, the incline, the drained
+slope and the immersed columns against their published figures are benchmarks (mps_cli/validation/granular_*.py and
+immersed_collapse.py, run by tests/test_validate.py; docs/validation/granular-collapse.md)."""
 
 import math
 from pathlib import Path
@@ -10,8 +11,6 @@ import pytest
 
 from mps_cli import rheology as rh
 from mps_cli.case import CaseError, load_raw, parse_case
-
-from .helpers import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 GRANULAR = rh.GRANULAR
@@ -226,12 +225,12 @@ def test_the_overburden_effective_pressure_is_the_buoyant_weight_above(wet):
 
 
 def test_the_yield_slope_of_a_stress_state():
-    """scripts/granular_slope.py --stress: the steepest slope a state K = S / N holds at the yield q <= mu (S + N) / 2.
+    """mps_cli/validation/granular_drained_slope.yield_slope: the steepest slope a state K = S / N holds at the yield q <= mu (S + N) / 2.
     Simple shear (K = 1) holds atan mu (the inclined plane's repose angle); the best state, K = (1 + mu^2) / (1 -
     mu^2), holds asin mu = atan(mu / sqrt(1 - mu^2)), the Mohr-Coulomb angle of this plane-strain yield (sin phi =
     mu), and no state holds more; the active state of a spreading face holds less (K = 0.5, mu = tan 30 deg: 19.5
     deg, by hand)."""
-    ys = load_script("granular_slope").yield_slope
+    from mps_cli.validation.granular_drained_slope import yield_slope as ys
     mu = math.tan(math.radians(30.0))
     assert ys(mu, 1.0) == pytest.approx(30.0, abs=1e-9)
     best = (1 + mu * mu) / (1 - mu * mu)
@@ -242,58 +241,16 @@ def test_the_yield_slope_of_a_stress_state():
     assert ys(mu, 0.1) == 0.0  # q > mu p' for any T: no state at rest
 
 
-def test_the_slope_stress_diagnostic_reads_a_run(tmp_path):
-    """A smoke run of cases/granular_drained_slope.toml (coarse, l0 = 0.02 m, to 1.2 s: the face has slumped) and
-    scripts/granular_slope.py --stress on it: the stress columns are there and, where the band has grains, the band
-    is at the yield (the law's q / (mu_s p') = 1 within 5%: the grains are sheared) with 0 < K."""
-    import subprocess
-    import sys
-
-    run = tmp_path / "slope"
-    subprocess.run([sys.executable, "-m", "mps_cli.cli", "run", str(ROOT / "cases" / "granular_drained_slope.toml"),
-                    "--set", "particles.spacing=0.02", "--set", "time.output_interval=0.2", "--end-time", "1.2",
-                    "--out", str(run), "-q"], check=True, timeout=600)
-    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "granular_slope.py"), str(run), "--stress",
-                          "--every", "0.2"], check=True, capture_output=True, text=True, timeout=600).stdout
-    assert "K = S / N" in out and "slope at yield (deg)" in out
-    rows = [[c.strip() for c in ln.split("|")[1:-1]] for ln in out.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
-    filled = [r for r in rows if r[4]]
-    assert filled, out
-    for r in filled:
-        assert float(r[4]) > 0.0 and abs(float(r[6]) - 1.0) < 0.05
-
-
-# ------------------------------------------------------------------ dry column collapse
-def _script():
-    return load_script("granular_collapse")
-
-
-@pytest.fixture(scope="module")
-def collapse_a05():
-    """a = 0.5, L0 = 40 l0 (the issue's minimum), l0 = 5 mm: 800 grains, to 5 sqrt(H0/g) + 1.1 s."""
-    return _script().measure(0.5)
-
-
-def test_dry_collapse_runs_out_within_the_published_envelope(collapse_a05):
-    """r = (L_inf - L0)/L0 within 1.2 a .. 2.3 a (Lube et al. 2005 to Lagree et al. 2011); at a = 0.5 the top of the
-    column survives (H_inf = H0 within one spacing; Lajeunesse et al. 2005: up to a = 0.7); no part of the deposit
-    steeper than the beads' repose angle atan(mu_s) = 20.9 deg + 2 deg (the issue's tolerance), the local slope
-    taken over 10 l0 of the surface profile averaged over the last 0.5 s (scripts/granular_collapse.py)."""
-    m = collapse_a05
-    print(f"\nr = {m['runout']:.3f} (r/a = {m['runout_over_a']:.2f}), H_inf = {m['H_inf']:.4f} m (H0 {m['H0']:.4f}), "
-          f"steepest {m['max_slope_deg']:.1f} deg, p99 mean speed last 1 s {1e3 * m['p99_mean_speed_last']:.2f} mm/s")
-    assert 1.2 * 0.5 <= m["runout"] <= 2.3 * 0.5
-    assert abs(m["H_inf"] - m["H0"]) <= m["l0"]
-    assert m["max_slope_deg"] <= m["repose_deg"] + 2.0
-
-
-@pytest.mark.xfail(strict=True, reason="the deposit creeps after the collapse (99th percentile of the mean speed "
-                   "over 1 s 1.8 mm/s at 4 s): docs/limitations.md, 'Granular deposits creep'")
-def test_dry_collapse_stops_within_five_gravity_times(collapse_a05):
-    """Stopped (99th percentile of the mean speed over 1 s below 1 mm/s, the front within 2 mm) within 2.5-5
-    sqrt(H0/g) (Lajeunesse et al. 2005: about 3 sqrt(H0/g))."""
-    m = collapse_a05
-    assert m["t_stop"] is not None and 2.5 <= m["t_stop_over_t_ref"] <= 5.0
+def test_the_face_slope_of_a_wedge():
+    """mps_cli/validation/granular_drained_slope.face_slope: a lattice wedge with a 30 deg face reads 30 deg to the
+    column tops' rounding (the face fit between 10% and 90% of the height)."""
+    from mps_cli.validation.granular_drained_slope import face_slope
+    l0, h0 = 0.005, 0.15
+    g = (np.arange(200) + 0.5) * l0
+    x, y = (a.ravel() for a in np.meshgrid(g[:120], g[:30], indexing="ij"))
+    top = h0 - np.tan(np.radians(30.0)) * np.maximum(x - 0.05, 0.0)  # flat to x = 0.05 m, then the face
+    keep = y < top
+    assert face_slope(x[keep], y[keep], l0, h0) == pytest.approx(30.0, abs=0.5)
 
 
 # ------------------------------------------------------------------ the coupled (central) viscous term
@@ -355,9 +312,9 @@ def test_the_central_term_has_no_force_for_a_rigid_rotation_and_gives_the_laplac
 
 
 def test_the_immersed_columns_hold_the_same_grain_volume():
-    """scripts/immersed_collapse.py: Rondon et al.'s loose (phi0 0.55, H0 4.8 cm) and dense (0.60, 4.2 cm) columns of
+    """mps_cli/validation/immersed_collapse.make_case: Rondon et al.'s loose (phi0 0.55, H0 4.8 cm) and dense (0.60, 4.2 cm) columns of
     one grain volume, with their mixture densities phi rho_p + (1 - phi) rho_f."""
-    mod = load_script("immersed_collapse")
+    from mps_cli.validation import immersed_collapse as mod
     vol = {}
     for col in ("loose", "dense"):
         case = mod.make_case(col)
@@ -427,17 +384,3 @@ def test_the_stop_measure_takes_the_99th_percentile_of_the_mean_speed_over_one_s
     # over [t, t + 1] the creep's mean speed is 5 (2 - t) + 0.5 (t - 1) mm/s for t < 2: below 1 mm/s from t = 1.889
     assert t_stop == pytest.approx(1.9) and last == pytest.approx(5e-4)
     assert stop_time(times, positions, np.linspace(0.0, 0.04, times.size))[0] is None  # the edge moves 10 mm/s
-
-
-def test_the_coupled_layer_script_prints_the_row_profile():
-    """scripts/coupled_layer.py (the coupled-step prototype of docs/limitations.md) runs: a smoke run of two steps,
-    its summary row and the pressure of every row of the layer against the hydrostatic one."""
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "coupled_layer.py"), "--end-time", "0.01", "--dt",
-                          "0.005", "--no-split", "--stabilization", "rhie-chow-surface"],
-                         check=True, capture_output=True, text=True, timeout=600).stdout
-    assert "| coupled, rhie-chow-surface, beta 3 |" in out
-    rows = [line for line in out.splitlines() if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
-    assert [int(line.split("|")[1]) for line in rows] == list(range(12))

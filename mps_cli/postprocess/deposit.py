@@ -1,6 +1,6 @@
 """Measures of a granular deposit in 2D: its surface profile, the edge of the deposit, its steepest local slope and
-when it stopped (scripts/granular_collapse.py, scripts/granular_slope.py, scripts/immersed_collapse.py; the measures
-are defined in docs/validation/granular-collapse.md).
+when it stopped (the benchmarks mps_cli/validation/granular_*.py, immersed_collapse.py and elastoplastic_*.py; the
+measures are defined in docs/validation/granular-collapse.md).
 
 "Stopped" is the project's measure (issue 19): the 99th percentile of the grains' mean speed over the last
 `window` seconds (:func:`mps_cli.postprocess.front.window_rates`) below 1 mm/s, and the deposit's edge moving less

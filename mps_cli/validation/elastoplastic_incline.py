@@ -32,6 +32,7 @@ def run(tier: str, out: Path) -> list[Check]:
 
     r = gi.RESOLUTION[tier]
     runs = [gi.measure(a, end_time=r["end_time"], l0=r["l0"], rows=r["rows"], case_file=CASE) for a in ANGLES[tier]]
+    (out / "incline.md").write_text(gi.table(runs))
     gi.plot(runs, out / "elastoplastic_incline.png",
             f"elasto-plastic bead layer, {r['rows']} rows of {1e3 * r['l0']:g} mm", STOPPED_DEAD)
     return [c for m in runs for c in gi.checks(m, STOPPED_DEAD)]

@@ -111,6 +111,24 @@ def checks(m: dict, stop_speed: float) -> list[Check]:
                            1e3 * FLOWS, "mm/s", reference="flows")]
 
 
+def table(runs: list[dict]) -> str:
+    """The docs' table: per angle the mid part's p99 mean speed over 1 s at 1 / 1.5 / 2 / 2.5 s, its down-slope speed
+    by row (bottom / middle / top) over the last 1 s, and the lower half's pressure / overburden after 0.1 s."""
+    from mps_cli.postprocess.deposit import value_at
+
+    lines = ["| theta (deg) | mid part: p99 mean speed over 1 s at 1 / 1.5 / 2 / 2.5 s (mm/s) | down-slope speed by row, "
+             "bottom / middle / top, last 1 s (mm/s) | pressure / overburden, lower half, min / mean / max after 0.1 s |",
+             "|---|---|---|---|"]
+    for m in runs:
+        at = [value_at(m["times"], m["p99"], t) for t in (1.0, 1.5, 2.0, 2.5)]
+        at = " / ".join("-" if v is None else f"{1e3 * v:.2f}" for v in at)
+        rows = m["by_row"]
+        by_row = " / ".join(f"{1e3 * rows[i]:.2f}" for i in (0, len(rows) // 2, len(rows) - 1))
+        r = m["pressure_ratio"][m["times"] > 0.1 - 1e-9]
+        lines.append(f"| {m['angle']:g} | {at} | {by_row} | {r.min():.2f} / {r.mean():.2f} / {r.max():.2f} |")
+    return "\n".join(lines) + "\n"
+
+
 def plot(runs: list[dict], path: Path, title: str, stop_speed: float) -> None:
     """The mid part's p99 mean speed over 1 s against time, each angle, with the stop and flow thresholds."""
     plt = pyplot()
@@ -131,7 +149,8 @@ def plot(runs: list[dict], path: Path, title: str, stop_speed: float) -> None:
 
 @register("granular_incline", checks="dry mu(I) bead layer on an incline: stands below the repose angle, flows above",
           source="Coulomb friction, mu_s = tan 20.9 deg (Jop et al. 2006)",
-          tolerance="flows: p99 mean speed over 1 s above 1 mm/s (25 deg); full: stands (below 1 mm/s) at 15 and 19 deg",
+          tolerance="flows: p99 mean speed over 1 s above 1 mm/s (25 deg); full: stands (below 1 mm/s) at 15 and "
+                    "19 deg",
           minutes={"quick": 0.4, "full": 15.0},  # full: three layers of 1,920 grains to 2.5 s, estimated
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
@@ -139,5 +158,6 @@ def run(tier: str, out: Path) -> list[Check]:
 
     r = RESOLUTION[tier]
     runs = [measure(a, end_time=r["end_time"], l0=r["l0"], rows=r["rows"]) for a in ANGLES[tier]]
+    (out / "incline.md").write_text(table(runs))
     plot(runs, out / "granular_incline.png", f"mu(I) bead layer, {r['rows']} rows of {1e3 * r['l0']:g} mm", STOP_SPEED)
     return [c for m in runs for c in checks(m, STOP_SPEED)]
