@@ -31,7 +31,7 @@ def k0(nu: float) -> float:
 @register("elastoplastic_at_rest", checks="elasto-plastic sand block at rest: K0 stress state, stopped dead",
           source="elastic at rest: K0 = nu / (1 - nu)",
           tolerance="K within 10% of K0, interior not yielded; full: p99 mean speed over 1 s below 0.1 mm/s",
-          minutes={"quick": 1.0, "full": 1.5}, docs="docs/validation/elastoplastic.md")
+          minutes={"quick": 0.7, "full": 1.2}, docs="docs/validation/elastoplastic.md")  # both measured, one thread
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.case import load_case
     from mps_cli.postprocess.stress import STOPPED_DEAD, at_rest_state

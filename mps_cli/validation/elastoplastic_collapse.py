@@ -27,7 +27,8 @@ ASPECTS = {"quick": (0.5,), "full": (0.5, 2.0)}
           source="Lube et al. 2005; Lajeunesse et al. 2005; Lagree et al. 2011 (mps_cli/data/granular_collapse.md)",
           tolerance="r in 1.2-2.3 a; H_inf = H0 within l0 (a = 0.5); slope <= phi + 2 deg; "
                     "full: stopped dead (0.1 mm/s) within 2.5-5 sqrt(H0/g)",
-          minutes={"quick": 1.0, "full": 12.0},  # full: a = 2 (3,200 grains) to 3 s estimated from the mu(I) run's
+          # full: estimated; a = 2 (3,200 grains) to 3 s, against the mu(I) run's 4 min 50 s to 2.5 s on 2 threads
+          minutes={"quick": 1.2, "full": 12.0},
           docs="docs/validation/elastoplastic.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.stress import STOPPED_DEAD

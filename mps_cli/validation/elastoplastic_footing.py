@@ -28,7 +28,8 @@ END_TIME = {"quick": 2.5, "full": 5.0}  # s: 12.5 / 25 mm at 5 mm/s
 
 @register("elastoplastic_footing", checks="strip footing on a weightless Tresca soil: the limit pressure",
           source="Prandtl 1920: q = (2 + pi) c", tolerance="peak within 10% of (2 + pi) c; full: mean over 15-25 mm "
-          "of settlement within 10%", minutes={"quick": 1.5, "full": 3.0}, docs="docs/validation/elastoplastic.md")
+          "of settlement within 10%", minutes={"quick": 1.5, "full": 2.9},  # both measured, one thread
+          docs="docs/validation/elastoplastic.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.case import load_case
     from mps_cli.postprocess.stress import footing_pressure

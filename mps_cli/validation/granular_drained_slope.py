@@ -298,7 +298,7 @@ def run_slope(case: str, tier: str, out: Path, overrides: dict, stop_speed: floa
           source="the sand's friction angle, 30 deg (the issue's drained slope)",
           tolerance="quick: the failing face at the yield (q / (mu_s p') within 5%); full: face within 2 deg of 30 "
                     "deg, p99 below 1 mm/s at 3 s",
-          minutes={"quick": 0.5, "full": 12.0},  # full: 17 minutes on one core beside three other runs (the docs)
+          minutes={"quick": 0.3, "full": 12.0},  # full: 17 minutes on one core beside three other runs (the docs)
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.deposit import STOP_SPEED

@@ -180,7 +180,7 @@ def save_series(m: dict, path: Path) -> None:
           source="Rondon, Pouliquen & Aussillous 2011 (mps_cli/data/granular_collapse.md)",
           tolerance="dense basal u_e < 0 (2 s.e.); full: loose u_e > 0, dense / loose run-out 0.5 +- 0.15, loose "
                     "stopped by 5 s, dense moving at 10 s, K = 0 run-outs within 20%",
-          minutes={"quick": 2.0, "full": 150.0},  # full: four runs of 30-40 minutes each on one core (the docs)
+          minutes={"quick": 1.8, "full": 150.0},  # full: four runs of 30-40 minutes each on one core (the docs)
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
     over = list(QUICK) if tier == "quick" else []

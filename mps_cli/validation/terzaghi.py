@@ -95,8 +95,8 @@ def max_error(res: dict) -> float:
 
 @register("terzaghi", checks="1D consolidation of a liquefied sand layer: U(T_v)",
           source="Terzaghi 1943, Theoretical Soil Mechanics, ch. XIII (analytic)",
-          tolerance="max |U - U_T| <= 0.05 over T_v in [0.05, 1] at l0 = 5 mm; the error falls with l0",
-          minutes={"quick": 0.2, "full": 0.2}, docs="docs/validation/terzaghi.md")
+          tolerance="max abs(U - U_T) <= 0.05 over T_v in [0.05, 1] at l0 = 5 mm; the error falls with l0",
+          minutes={"quick": 0.1, "full": 0.1}, docs="docs/validation/terzaghi.md")
 def run(tier: str, out: Path) -> list[Check]:
     res = {l0: run_terzaghi(l0) for l0 in SPACINGS}
     fine, coarse = res[SPACINGS[0]], res[SPACINGS[1]]
