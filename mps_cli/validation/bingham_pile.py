@@ -109,7 +109,8 @@ def report(run_dirs) -> str:
           source="Tokpavi, Magnin & Jay 2008 (correlation); Randolph & Houlsby 1984 (plastic limit)",
           tolerance="F / (tau_y D) within 10% of Tokpavi et al.; quick: Bi = 10 (per-particle viscosity); "
                     "full: Bi = 10, 100, 1000",
-          minutes={"quick": 0.7, "full": 20.0},  # full: the page's 2 x 40 + 185 + 727 s and a run that stops at 3 s
+          minutes={"quick": 0.8, "full": 20.0},  # full: measured 46 + 35 + 79 + 52 s, and the case (D/20) 727 s on the
+          #                                         page (an estimate: not rerun with the harmonic viscosity)
           docs="docs/validation/spheric-test6.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.simulation import SimulationFailed

@@ -113,7 +113,7 @@ def describe(s: dict, overrides=()) -> str:
 
 @register("hydrostatic", checks="bottom pressure of water at rest; the tank stays still",
           source="analytic: p = rho g h", tolerance="pressure within 3%; speeds below 3% (rms) / 10% (max) of sqrt(gH)",
-          minutes={"quick": 0.7, "full": 0.7}, docs="docs/validation/hydrostatic.md")
+          minutes={"quick": 0.5, "full": 0.5}, docs="docs/validation/hydrostatic.md")
 def run(tier: str, out: Path) -> list[Check]:
     l0, rec = record()
     _plot(rec, out / "hydrostatic.png")

@@ -124,17 +124,27 @@ def measure(l0: float = 0.01, periods: float = PERIODS, solver: dict | None = No
 @register("interfacial_wave", checks="period of a standing wave on a 1900 / 1000 kg/m^3 interface in a closed box",
           source="Lamb 1932, Hydrodynamics, art. 231 (two layers between rigid lids)",
           tolerance="period within 5%; damped-cosine rms misfit below 10% of the initial amplitude",
-          minutes={"quick": 0.5, "full": 5.0},  # full: the docs' 20 s (l0 = 0.01 m) + 4 min (0.005 m), one thread
+          minutes={"quick": 0.5, "full": 2.5},  # measured on one thread beside other runs: 26 s and 137 s
           docs="docs/validation/interfacial-wave.md")
 def run(tier: str, out: Path) -> list[Check]:
     results = [measure(l0) for l0 in SPACINGS[tier]]
     _plot(results, out / "interfacial_wave.png")
+    (out / "interfacial_wave_table.md").write_text(table(results) + "\n")
     checks = []
     for m in results:
         at = f", l0 = {m['l0']:g} m"
         checks += [Check.relative("period" + at, m["period"], m["theory_period"], PERIOD_REL, "s"),
                    Check.at_most("rms misfit of the damped cosine" + at, m["rms_misfit"], MISFIT_FRACTION * AMP, "m")]
     return checks
+
+
+def table(results: list[dict]) -> str:
+    """:func:`measure` results as the page's table."""
+    lines = ["| l0 (m) | fluid particles | period (s) | error vs Lamb | damping (1/s) | rms misfit (m) |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {m['l0']:g} | {m['fluid_particles']} | {m['period']:.4f} | {100 * m['period_error']:+.1f}% | "
+              f"{m['damping']:.3f} | {m['rms_misfit']:.4f} |" for m in results]
+    return "\n".join(lines)
 
 
 def _plot(results: list[dict], path: Path) -> None:

@@ -121,7 +121,7 @@ def checks(m: dict) -> list[Check]:
 @register("two_layer", checks="sand under water at rest: bottom pressure, no spurious pressure at the interface, "
           "flat and unmixed", source="analytic: the weight of both layers, rho g h",
           tolerance="bottom within 1%; at most 15 Pa across the interface rows; interface rms below 0.5 l0; no mixing",
-          minutes={"quick": 0.7, "full": 2.8}, docs="docs/validation/two-layer.md")
+          minutes={"quick": 0.2, "full": 0.4}, docs="docs/validation/two-layer.md")
 def run(tier: str, out: Path) -> list[Check]:
     m = measure()
     _plot(m, out / "two_layer.png")
