@@ -14,8 +14,9 @@ Quick tier: a smoke run of the comparison itself: every model's case at l0 = QUI
 the same analysis and figures (`analyse_models`). Its checks are that every run reaches the end with no particle
 lost and that each model's sand at A has moved more than 2 cm towards B; it compares nothing with the experiment.
 
-`analyse_models` takes any finished run folders (the full tier's, or runs made elsewhere with `mps run CASE --set
-output.vtu=false`), and `mps validate models --tier full --reuse --out DIR` keeps the runs already in DIR/<model>.
+`analyse_models` (the figures and the table) and `model_checks` (the full tier's rows) take any finished run folders
+(the full tier's, or runs made elsewhere with `mps run CASE --set output.vtu=false`), and `mps validate models --tier
+full --reuse --out DIR` keeps the runs already in DIR/models/<model>.
 """
 
 from __future__ import annotations
@@ -133,9 +134,15 @@ def run(tier: str, out: Path) -> list[Check]:
     dirs = {m: run_case_file(case, out / m, [NO_VTU, *extra]) for m, (case, _) in MODELS.items()}
     table = analyse_models(dirs, out)
     (out / "models_table.md").write_text(table)
+    return model_checks(dirs, tier)
+
+
+def model_checks(run_dirs: dict[str, Path], tier: str = "full") -> list[Check]:
+    """The checks of finished runs ({model: folder}) at each run's end: no particle lost and, for the full tier,
+    the experiment's final state (TARGETS); for the quick tier, that the run reached QUICK_END and the sand flowed."""
     checks = []
-    for m, d in dirs.items():
-        run_, _, res = analyse(d)
+    for m, d in run_dirs.items():
+        run_, _, res = analyse(Path(d))
         met = res["metrics"][-1]  # at the run's end
         checks.append(Check.at_most(f"{m}: particles that left the domain", run_.manifest.get("frozen_particles",
                                                                                              math.nan), 0))
