@@ -263,10 +263,10 @@ def analyse_piles(piles_dir: Path, no_piles_dir: Path | None, figures: Path, win
           tolerance="full: the two piles' force within 10% at 1 / 1.5 / 2 s; behind a pile < 0.5 x the displacement "
                     "without piles, between them >= it; quick: to 0.25 s, each pile's peak 0.05-s mean force "
                     "within 5% of the recorded 50.36 N (a regression guard), the two within 10%",
-          # quick estimated: 0.3 s took 402 s (193 steps) on one thread with the 2-core machine oversubscribed
-          # (load 5), about 0.7 s a step alone (the docs: 0.41 s on two threads), so 0.25 s about 2.5 min; full
-          # estimated from the docs (567 s and 606 s on two threads: about 35 min on one)
-          minutes={"quick": 2.5, "full": 35}, docs="docs/validation/piles-3d.md")
+          # quick measured on one thread with the 2-core machine oversubscribed (load 5): 356 s (0.3 s took 402 s,
+          # 193 steps); alone about 2.5 min (0.41 s a step on two threads in the docs); full estimated from the docs
+          # (567 s and 606 s on two threads: about 35 min on one)
+          minutes={"quick": 6.0, "full": 35}, docs="docs/validation/piles-3d.md")
 def run(tier: str, out: Path) -> list[Check]:
     case = case_path(CASE)
     if tier == "quick":
