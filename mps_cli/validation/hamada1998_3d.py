@@ -177,8 +177,8 @@ def run(tier: str, out: Path) -> list[Check]:
         for row in c["rows"]:
             t = row["time"]
             if tier == "full":
-                checks.append(Check.at_most(f"{label}: |displacement at A, 3D centre slice / 2D - 1| at {t:g} s",
+                checks.append(Check.at_most(f"{label}: abs(displacement at A, 3D centre slice / 2D - 1) at {t:g} s",
                                             abs(row["disp_a_rel"]), TARGET))
-            checks.append(Check.at_most(f"{label}: surface profile, mean |dz| / mean z at {t:g} s",
+            checks.append(Check.at_most(f"{label}: surface profile, mean abs(dz) / mean z at {t:g} s",
                                         row["profile_rel"], TARGET))
     return checks

@@ -288,12 +288,12 @@ def run(tier: str, out: Path) -> list[Check]:
                                      PEAK_TOL, "N"))
         checks.append(Check.relative(f"{nb}: largest 0.05-s mean force towards -x (recorded)", peak_b, RECORDED_PEAK,
                                      PEAK_TOL, "N"))
-        checks.append(Check.at_most(f"|{na} - {nb}| / mean, largest 0.05-s mean force",
+        checks.append(Check.at_most(f"abs({na} - {nb}) / mean, largest 0.05-s mean force",
                                     abs(peak_a - peak_b) / (0.5 * (peak_a + peak_b)), SYMMETRY))
         return checks
     for t in a["times"]:
         va, vb = force_at(fa, t), force_at(fb, t)
-        checks.append(Check.at_most(f"|{na} - {nb}| / mean, force towards -x at {t:g} s", abs(va - vb) / (0.5 * (va + vb)),
+        checks.append(Check.at_most(f"abs({na} - {nb}) / mean, force towards -x at {t:g} s", abs(va - vb) / (0.5 * (va + vb)),
                                     SYMMETRY))
     k = int(np.argmin(np.abs(a["xc"] - BEHIND_X0)))
     lines = a["lines"]
