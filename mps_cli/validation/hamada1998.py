@@ -307,7 +307,7 @@ def run(tier: str, out: Path) -> list[Check]:
     pair = {c["time"]: c for c in pair_differences(case_res, fine, TIMES)} if SPACINGS[-2] == CASE_SPACING else {}
     for t, c in pair.items():
         checks.append(Check.at_most(f"surface displacement curve at {t:g} s, more than {CORNER * 100:g} cm behind A: "
-                                    "max |difference| of the two finest", c["curve_max_diff_behind_corner_m"],
+                                    "largest difference of the two finest", c["curve_max_diff_behind_corner_m"],
                                     CURVE_TOL, "m"))
     for q, label in (("disp_a", "displacement at A"), ("plateau", "plateau")):
         for k, t in enumerate(TIMES):
