@@ -105,7 +105,7 @@ def checks(m: dict, stop_speed: float) -> list[Check]:
     t = f"{m['times'][-1]:g} s"
     phi = m["friction_angle"]
     if m["angle"] < phi:
-        return [Check.at_most(f"{m['angle']:g} deg (phi {phi - m['angle']:+.1f}): mid part's p99 mean speed at {t}",
+        return [Check.at_most(f"{m['angle']:g} deg (phi {m['angle'] - phi:+.1f}): mid part's p99 mean speed at {t}",
                               v, 1e3 * stop_speed, "mm/s", reference="stands")]
     return [Check.at_least(f"{m['angle']:g} deg (phi +{m['angle'] - phi:.1f}): mid part's p99 mean speed at {t}", v,
                            1e3 * FLOWS, "mm/s", reference="flows")]
