@@ -105,7 +105,8 @@ def report(run_dir: Path) -> str:
           source="Liu & Mei 1989, J. Fluid Mech. 207:505 (static shallow-layer profile)",
           tolerance="heights within 10% over [0.25, 0.75] x_N; below 0.02 m/s over the last 0.5 s; front still "
                     "to l0 (0.2 l0 filtered) in the last 1 s",
-          minutes={"quick": 1.0, "full": 2.0}, docs="docs/validation/bingham-slump.md")
+          minutes={"quick": 1.0, "full": 2.5},  # measured 59 s; full 340 s beside two other jobs (a run alone: ~1 min)
+          docs="docs/validation/bingham-slump.md")
 def run(tier: str, out: Path) -> list[Check]:
     checks, results = [], {}
     for name in TIER_VARIANTS[tier]:

@@ -155,10 +155,10 @@ def figure(c: dict, path: Path, title: str) -> None:
           #                                          3,517 s on 2 cores with other runs beside it (the page)
           docs="docs/validation/spheric-test2.md")
 def run(tier: str, out: Path) -> list[Check]:
-    run_dir = run_case_file("spheric_dambreak_3d.toml", out / "run", OVERRIDES[tier])
-    c = compare(run_dir)
     from mps_cli.case import load_case
 
+    run_dir = run_case_file("spheric_dambreak_3d.toml", out / "run", OVERRIDES[tier])
+    c = compare(run_dir)
     l0 = load_case(run_dir / "case.toml").spacing
     figure(c, out / "spheric_test2.png", f"SPHERIC Test 2, l0 = {l0:g} m, to {c['span']:g} s")
     (out / "spheric_test2_table.txt").write_text(report(c) + "\n")

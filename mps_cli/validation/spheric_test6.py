@@ -147,7 +147,7 @@ def plot(res: dict, path: Path) -> None:
 @register("spheric_test6", checks="drag on a square towed through a closed box at Re = 100 (rigid body)",
           source="SPHERIC Test 6 finite-difference solution (Colagrossi et al., INSEAN)",
           tolerance="mean c_D over t U/D 2-6 within 10%; full (D/20): low-passed c_D within 10% (mean |error|, 1-8)",
-          minutes={"quick": 0.3, "full": 5.0},  # quick: 14 s measured; full: 155 s alone on 2 threads (the page)
+          minutes={"quick": 0.3, "full": 3.5},  # measured on one thread beside other runs: 14 s and 211 s
           docs="docs/validation/spheric-test6.md")
 def run(tier: str, out: Path) -> list[Check]:
     res = compare(run_case_file("spheric_test6.toml", out / "run", (*OVERRIDES[tier], "output.vtu=false")))
