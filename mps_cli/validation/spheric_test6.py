@@ -146,7 +146,7 @@ def plot(res: dict, path: Path) -> None:
 
 @register("spheric_test6", checks="drag on a square towed through a closed box at Re = 100 (rigid body)",
           source="SPHERIC Test 6 finite-difference solution (Colagrossi et al., INSEAN)",
-          tolerance="mean c_D over t U/D 2-6 within 10%; full (D/20): low-passed c_D within 10% (mean |error|, 1-8)",
+          tolerance="mean c_D over t U/D 2-6 within 10%; full (D/20): low-passed c_D within 10% (mean absolute error, 1-8)",
           minutes={"quick": 0.3, "full": 3.5},  # measured on one thread beside other runs: 14 s and 211 s
           docs="docs/validation/spheric-test6.md")
 def run(tier: str, out: Path) -> list[Check]:
@@ -158,6 +158,6 @@ def run(tier: str, out: Path) -> list[Check]:
                              res["mean_cd_steady_reference"], STEADY_REL),
               Check.at_least("run covers the error window: its end (t U/D)", res["window"][1], 7.8)]
     if tier == "full":
-        checks.insert(0, Check.at_most("c_D mean |relative error| over t U/D in [1, 8], low-passed" + at,
+        checks.insert(0, Check.at_most("c_D mean absolute relative error over t U/D in [1, 8], low-passed" + at,
                                        res["mare_cd_smoothed"], TARGET))
     return checks
