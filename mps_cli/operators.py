@@ -292,7 +292,7 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     leaves a P^_i-proportional net force at a density jump, because the sum of
     1/rho_ij over a particle's neighbours then differs on the two sides; in the
     two-layer still tank that gave 35-60 Pa of spurious pressure across the
-    interface rows (scripts/two_layer_interface.py).
+    interface rows (mps validate two_layer).
     With `correct`, each particle's sum is multiplied by the inverse of its
     corrective matrix M_i (:func:`gradient_correction`, Khayyer & Gotoh 2011),
     accumulated in the same neighbour loop; `surface` particles and those whose

@@ -24,7 +24,7 @@ at the face itself; a wider radius reads it at the neighbours' centroid (R = 2.1
 hydrostatic tank, where the fluid rows reach further than the single wall row). A first-order (moving least
 squares) fit over 2.1 l0 removes that bias too, but fits a line across the kink of the pressure at a wall during an
 impact: on SPHERIC Test 2 at l0 = 0.05 m it read P1's peak 45% below the 2.1 l0 mean (the 1.5 l0 mean: 35% below;
-at that spacing the peak is not resolved, tests/test_spheric3d.py).
+at that spacing the peak is not resolved, mps validate spheric_test2).
 
 Output: ``probes.csv`` in the run directory, a header ``t,<name>,...`` then one row per step, flushed at every
 snapshot; a resumed run continues it without a duplicated or missing row (:class:`ProbeLog`).

@@ -161,7 +161,7 @@ def _load_all() -> None:
     from mps_cli import validation
 
     for m in sorted(pkgutil.iter_modules(validation.__path__), key=lambda m: m.name):
-        if not m.name.startswith("_") and m.name not in ("registry", "runner", "common"):
+        if not m.name.startswith("_") and m.name not in ("registry", "runner", "common", "command", "page"):
             importlib.import_module(f"mps_cli.validation.{m.name}")
     _LOADED = True
 
