@@ -26,7 +26,7 @@ OVERRIDES = {"quick": ("particles.spacing=0.02", "time.output_interval=0.2", "ti
           source="the sand's friction angle, 30 deg (the issue's target)",
           tolerance="quick: the failing face at the yield (q / (sin phi p') within 5%); full: face within 2 deg of "
                     "30 deg, p99 below 0.1 mm/s at 5 s",
-          minutes={"quick": 0.2, "full": 5.0},  # full: estimated from the l0 = 1 cm runs of the docs
+          minutes={"quick": 0.2, "full": 2.1},  # both measured, one thread
           docs="docs/validation/elastoplastic.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.stress import STOPPED_DEAD

@@ -25,7 +25,7 @@ ANGLES = {"quick": (PHI + 3.0,), "full": (PHI - 3.0, PHI + 3.0)}
           "phi + 3 deg", source="Mohr-Coulomb friction, phi = 20.9 deg (the issue's target)",
           tolerance="flows: p99 mean speed over 1 s above 1 mm/s (phi + 3); full: stopped dead (below 0.1 mm/s) at "
                     "phi - 3",
-          minutes={"quick": 0.4, "full": 10.0},  # full: two layers of 1,920 grains to 2.5 s, estimated
+          minutes={"quick": 0.4, "full": 5.0},  # both measured, one thread
           docs="docs/validation/elastoplastic.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.stress import STOPPED_DEAD
