@@ -4,8 +4,8 @@
 #   scripts/make_figures.sh [RUNS_DIR]          (default RUNS_DIR: runs/figures; every run is redone)
 #   ONLY="dambreak hamada1998" scripts/make_figures.sh    one or more of the parts below
 #
-# Parts, in order (wall times on the 2-core development machine are in docs/figures/make_figures_times.txt,
-# written by the last full run):
+# Parts, in order (docs/figures/make_figures_times.txt: the wall time of each part, written by a full run of this
+# script; the benchmarks' full-tier minutes on the 2-core machine are in mps validate --list):
 #   dambreak     cases/dambreak.toml to 0.24 s -> dambreak_front.png, dambreak_summary.json
 #   hamada1998   cases/hamada1998.toml (scripts/hamada_figures.sh) -> hamada1998_{particles_t1.0,displacement,
 #                profile}.png, hamada1998_summary.json, hamada1998_table.txt; then mps animate ->
@@ -13,21 +13,21 @@
 #   liquefied    cases/hamada1998_liquefied.toml to 10 s (scripts/hamada_figures.sh --liquefied) ->
 #                hamada1998_liquefied_*.png / .json / .txt
 #   sweep        the sand-viscosity sweep (scripts/hamada_sweep.sh, five runs) -> sweep_hamada1998_nu.{csv,png}
-#   tradeoff     scripts/liquefied_tradeoff.py over the measured variants -> liquefied_tradeoff.png
-#   convergence  hamada1998 at l0 = 0.01, 0.007, 0.005, 0.0035 m (scripts/convergence.py, the longest part: about
-#                1.5 h on 2 cores), then with the paper's standard gradient and with the paper's per-particle viscosity
-#                (the same three spacings each) -> hamada1998_convergence.png, hamada1998_convergence_table.txt,
-#                hamada1998_convergence_standard_table.txt, hamada1998_convergence_particle_viscosity_table.txt
-#   spheric      cases/spheric_test6.toml to 8 s (scripts/spheric_test6.py) -> spheric_test6_drag.png,
-#                spheric_test6_table.txt
-#   spheric3d    cases/spheric_dambreak_3d.toml to 2 s, 104k particles (scripts/spheric_test2.py; about 50 min on
-#                2 cores) -> spheric_test2.png, spheric_test2_table.txt, spheric_test2_particles_t0.5.png
-#   three_d      scripts/hamada_3d_check.py at l0 = 0.02 m, 0.1 and 0.3 m wide -> hamada1998_3d_table.txt
-#   models       the three sand models on hamada1998: cases/hamada1998.toml, hamada1998_liquefied.toml and
-#                hamada1998_granular.toml (scripts/hamada_models.py; about 1 h on 2 cores) ->
+#   convergence  mps validate hamada1998 --tier full: l0 = 0.01, 0.007, 0.005, 0.0035 m (the longest part: about
+#                1 h on 2 cores), then the same study with the paper's standard gradient and with the paper's
+#                per-particle viscosity (three spacings each) -> hamada1998_convergence.png,
+#                hamada1998_convergence_table.txt, hamada1998_convergence_standard_table.txt,
+#                hamada1998_convergence_particle_viscosity_table.txt
+#   spheric      mps validate spheric_test6 --tier full -> spheric_test6_drag.png, spheric_test6_table.txt
+#   spheric3d    mps validate spheric_test2 --tier full (104k particles to 2 s; about 1 h on 2 cores) ->
+#                spheric_test2.png, spheric_test2_table.txt, spheric_test2_particles_t0.5.png
+#   three_d      mps validate hamada1998_3d --tier full (l0 = 0.02 m, 0.1 and 0.3 m wide) -> hamada1998_3d_table.txt
+#   models       mps validate models --tier full: the four sand models on hamada1998 (about 1.5 h on 2 cores) ->
 #                hamada1998_models_{displacement,profile}.png, hamada1998_models_table.txt
-#   piles        cases/hamada1998_3d_piles.toml with and without its piles (scripts/hamada_piles.py; about 20 min on
-#                2 cores) -> hamada1998_piles_{force_time,line_force,displacement}.png, hamada1998_piles_table.txt
+#   piles        mps validate piles_3d --tier full (with and without the piles; about 35 min on 2 cores) ->
+#                hamada1998_piles_{force_time,line_force,displacement}.png, hamada1998_piles_table.txt
+# The other validation pages' figures and tables: mps validate --all --tier full (docs/validation/benchmarks.md).
+# mps validate exits 1 when a check fails; the full tiers record known misses, so their status is not fatal here.
 # Every image the README and docs/ show, one per line (tests/test_docs.py checks the docs show no other):
 # FIGURE dambreak_front.png
 # FIGURE hamada1998_particles_t1.0.png
@@ -38,6 +38,7 @@
 # FIGURE hamada1998_liquefied_displacement.png
 # FIGURE hamada1998_liquefied_profile.png
 # FIGURE sweep_hamada1998_nu.png
+# (liquefied_tradeoff.png is recorded: its one-off study is `git show 01470ce:scripts/liquefied_tradeoff.py`)
 # FIGURE liquefied_tradeoff.png
 # FIGURE spheric_test6_drag.png
 # FIGURE hamada1998_convergence.png
@@ -53,7 +54,7 @@ cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}
 PY=${PYTHON:-python}
 RUNS=${1:-runs/figures}
-ONLY=${ONLY:-dambreak hamada1998 liquefied sweep tradeoff convergence spheric spheric3d three_d models piles}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d models piles}
 FIG=docs/figures
 TIMES=$FIG/make_figures_times.txt
 mkdir -p "$RUNS" "$FIG"
@@ -89,60 +90,54 @@ if want sweep; then
   cp "$RUNS/sweep_hamada1998_nu/summary/compare_lateral.png" "$FIG/sweep_hamada1998_nu.png"
   stamp sweep "$t0"
 fi
-if want tradeoff; then
-  t0=$(date +%s)
-  "$PY" scripts/liquefied_tradeoff.py --out "$FIG/liquefied_tradeoff.png"
-  stamp tradeoff "$t0"
-fi
 if want convergence; then
   t0=$(date +%s)
-  "$PY" scripts/convergence.py cases/hamada1998.toml --spacings 0.01 0.007 0.005 0.0035 -j 2 -o "$RUNS/convergence"
-  cp "$RUNS/convergence/convergence.png" "$FIG/hamada1998_convergence.png"
-  cp "$RUNS/convergence/convergence.md" "$FIG/hamada1998_convergence_table.txt"
-  "$PY" scripts/convergence.py cases/hamada1998.toml --spacings 0.01 0.007 0.005 -j 2 \
-    --set solver.gradient_correction=false -o "$RUNS/convergence_standard"
+  "$MPS" validate hamada1998 --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/hamada1998/convergence/convergence.png" "$FIG/hamada1998_convergence.png"
+  cp "$RUNS/validate/hamada1998/convergence/convergence.md" "$FIG/hamada1998_convergence_table.txt"
+  "$PY" -c 'import sys; from mps_cli.validation.hamada1998 import convergence_study as c; c(sys.argv[1], spacings=(0.01, 0.007, 0.005), overrides=["solver.gradient_correction=false"])' "$RUNS/convergence_standard"
   cp "$RUNS/convergence_standard/convergence.md" "$FIG/hamada1998_convergence_standard_table.txt"
-  "$PY" scripts/convergence.py cases/hamada1998.toml --spacings 0.01 0.007 0.005 -j 2 \
-    --set 'solver.viscosity_average="particle"' -o "$RUNS/convergence_particle_viscosity"
+  "$PY" -c 'import sys; from mps_cli.validation.hamada1998 import convergence_study as c; c(sys.argv[1], spacings=(0.01, 0.007, 0.005), overrides=["solver.viscosity_average=\"particle\""])' "$RUNS/convergence_particle_viscosity"
   cp "$RUNS/convergence_particle_viscosity/convergence.md" "$FIG/hamada1998_convergence_particle_viscosity_table.txt"
   stamp convergence "$t0"
 fi
 if want spheric; then
   t0=$(date +%s)
-  "$MPS" run cases/spheric_test6.toml --out "$RUNS/spheric_test6" --overwrite -q
-  "$PY" scripts/spheric_test6.py "$RUNS/spheric_test6" --figure "$FIG/spheric_test6_drag.png" | tee "$FIG/spheric_test6_table.txt"
+  "$MPS" validate spheric_test6 --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/spheric_test6/"{spheric_test6_drag.png,spheric_test6_table.txt} "$FIG/"
   stamp spheric "$t0"
 fi
 if want spheric3d; then
   t0=$(date +%s)
-  "$MPS" run cases/spheric_dambreak_3d.toml --out "$RUNS/spheric_dambreak_3d" --overwrite -q
-  "$PY" scripts/spheric_test2.py "$RUNS/spheric_dambreak_3d" --figure "$FIG/spheric_test2.png" | tee "$FIG/spheric_test2_table.txt"
-  "$MPS" postprocess "$RUNS/spheric_dambreak_3d" --times 0.5 > /dev/null
-  cp "$RUNS/spheric_dambreak_3d/post/particles_t0.5_material.png" "$FIG/spheric_test2_particles_t0.5.png"
+  "$MPS" validate spheric_test2 --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/spheric_test2/"{spheric_test2.png,spheric_test2_table.txt} "$FIG/"
+  "$MPS" postprocess "$RUNS/validate/spheric_test2/run" --times 0.5 > /dev/null
+  cp "$RUNS/validate/spheric_test2/run/post/particles_t0.5_material.png" "$FIG/spheric_test2_particles_t0.5.png"
   stamp spheric3d "$t0"
 fi
 if want three_d; then
   t0=$(date +%s)
-  { "$PY" scripts/hamada_3d_check.py --out "$RUNS/hamada_3d_check"
-    "$PY" scripts/hamada_3d_check.py --out "$RUNS/hamada_3d_check" --width 0.3; } | tee "$FIG/hamada1998_3d_table.txt"
+  "$MPS" validate hamada1998_3d --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/hamada1998_3d/hamada1998_3d_table.md" "$FIG/hamada1998_3d_table.txt"
   stamp three_d "$t0"
 fi
 if want models; then
   t0=$(date +%s)
-  "$PY" scripts/hamada_models.py --out "$RUNS/hamada_models" --figures "$RUNS/hamada_models/figures" \
-    | tee "$FIG/hamada1998_models_table.txt"
-  for f in displacement profile; do cp "$RUNS/hamada_models/figures/models_$f.png" "$FIG/hamada1998_models_$f.png"; done
+  "$MPS" validate models --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/models/models_table.md" "$FIG/hamada1998_models_table.txt"
+  for f in displacement profile; do cp "$RUNS/validate/models/models_$f.png" "$FIG/hamada1998_models_$f.png"; done
   stamp models "$t0"
 fi
 if want piles; then
   t0=$(date +%s)
-  "$PY" scripts/hamada_piles.py --out "$RUNS/hamada_piles" | tee "$FIG/hamada1998_piles_table.txt"
-  for f in force_time line_force; do cp "$RUNS/hamada_piles/figures/pile_$f.png" "$FIG/hamada1998_piles_$f.png"; done
-  cp "$RUNS/hamada_piles/figures/pile_displacement_plan.png" "$FIG/hamada1998_piles_displacement.png"
+  "$MPS" validate piles_3d --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/piles_3d/piles_3d_table.md" "$FIG/hamada1998_piles_table.txt"
+  for f in force_time line_force; do cp "$RUNS/validate/piles_3d/pile_$f.png" "$FIG/hamada1998_piles_$f.png"; done
+  cp "$RUNS/validate/piles_3d/pile_displacement_plan.png" "$FIG/hamada1998_piles_displacement.png"
   stamp piles "$t0"
 fi
 stamp "all ($ONLY)" "$t_all"
-if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep tradeoff convergence spheric spheric3d three_d models piles" ]]; then
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d models piles" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
 fi
 echo "figures in $FIG/ (runs in $RUNS/)"
