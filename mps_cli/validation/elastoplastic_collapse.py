@@ -38,6 +38,7 @@ def run(tier: str, out: Path) -> list[Check]:
         m = gc.measure(a, end_time=END_TIME[a], case_file=CASE, stop_speed=STOPPED_DEAD)
         gc.save_series(m, out / f"a{a:g}.csv")
         runs.append(m)
+    (out / "collapse.md").write_text(gc.table(runs))
     gc.plot(runs, out / "elastoplastic_collapse.png", "dry collapse, elasto-plastic beads (phi = 20.9 deg), l0 = 5 mm")
     return [c for m in runs for c in gc.checks(m, stop=tier == "full",
                                                   stop_name="stopped dead (0.1 mm/s) / sqrt(H0/g)")]

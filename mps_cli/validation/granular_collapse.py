@@ -133,6 +133,20 @@ def checks(m: dict, stop: bool = False, label: str | None = None,
     return out
 
 
+def table(runs: list[dict]) -> str:
+    """The docs' table: per run the run-out, r / a, H_inf / H0, the steepest slope, the stop and the p99 mean speed
+    over the last 1 s."""
+    lines = ["| a | end (s) | run-out r | r / a (1.2-2.3) | H_inf / H0 | steepest slope (deg) | stopped (2.5-5 sqrt(H0/g)) "
+             "| p99 mean speed, last 1 s (mm/s) |", "|---|---|---|---|---|---|---|---|"]
+    for m in runs:
+        stop = "no" if m["t_stop"] is None else f"{m['t_stop_over_t_ref']:.2f} (from {m['t_stop']:.2f} s)"
+        v = "-" if m["p99_mean_speed_last"] is None else f"{1e3 * m['p99_mean_speed_last']:.2f}"  # None: under 1 s
+        lines.append(f"| {m['aspect']:g} | {m['end_time']:g} | {m['runout']:.3f} | {m['runout_over_a']:.2f} "
+                     f"| {m['H_inf'] / m['H0']:.3f} | {m['max_slope_deg']:.1f} at x = {m['max_slope_at']:.3f} m "
+                     f"| {stop} | {v} |")
+    return "\n".join(lines) + "\n"
+
+
 def save_series(m: dict, path: Path) -> None:
     """The run's front (m) and p99 mean speed over the last 1 s (m/s) against time (s), CSV."""
     np.savetxt(path, np.column_stack([m["times"], m["front"], m["p99_mean_speed"]]), delimiter=",",
@@ -171,7 +185,7 @@ def plot(runs: list[dict], path: Path, title: str) -> None:
           source="Lube et al. 2005; Lajeunesse et al. 2005; Lagree et al. 2011 (mps_cli/data/granular_collapse.md)",
           tolerance="r in 1.2-2.3 a; H_inf = H0 within l0 (a = 0.5); slope <= atan(mu_s) + 2 deg; "
                     "full: stop within 2.5-5 sqrt(H0/g)",
-          minutes={"quick": 0.6, "full": 10.0},  # full: a = 2 took 4 min 50 s on 2 threads (docs): an estimate
+          minutes={"quick": 0.6, "full": 6.7},  # both measured, one thread
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
     runs = []
@@ -179,5 +193,6 @@ def run(tier: str, out: Path) -> list[Check]:
         m = measure(a, end_time=END_TIME[a])
         save_series(m, out / f"a{a:g}.csv")
         runs.append(m)
+    (out / "collapse.md").write_text(table(runs))
     plot(runs, out / "granular_collapse.png", "dry glass-bead collapse, mu(I), l0 = 5 mm")
     return [c for m in runs for c in checks(m, stop=tier == "full")]
