@@ -35,6 +35,7 @@ nav:
   - Rheology of liquefied sand: rheology.md
   - Validation:
       - Overview: validation/index.md
+      - Benchmarks: validation/benchmarks.md
       - Hydrostatic tank: validation/hydrostatic.md
       - Dam break: validation/dam-break.md
       - Two layers and sand lock: validation/two-layer.md
