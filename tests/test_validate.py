@@ -71,3 +71,13 @@ def test_a_benchmark_that_raises_is_a_failed_row(tmp_path, monkeypatch):
     r = CliRunner().invoke(main, ["validate", "dambreak", "--out", str(tmp_path), "-q"])
     assert r.exit_code == 1
     assert "did not finish" in r.output and "the run blew up at step 12" in r.output
+
+
+def test_benchmarks_page_is_up_to_date():
+    """docs/validation/benchmarks.md is generated from the registry (python -m mps_cli.validation.page)."""
+    from mps_cli.validation import page
+
+    from .helpers import ROOT
+
+    assert page.main(["--check", str(ROOT / "docs" / "validation" / "benchmarks.md")]) == 0, (
+        "regenerate: python -m mps_cli.validation.page > docs/validation/benchmarks.md")

@@ -42,7 +42,7 @@ def _link(docs: str) -> str:
 
 
 def render(record: Path = RECORD) -> str:
-    out = [INTRO, "| benchmark | checks | published source | tolerance | quick (min) | full (min) | page |",
+    out = [INTRO.rstrip("\n") + "\n", "| benchmark | checks | published source | tolerance | quick (min) | full (min) | page |",
            "|---|---|---|---|---|---|---|"]
     for b in benchmarks().values():
         out.append(f"| `{b.name}` | {_cell(b.checks)} | {_cell(b.source)} | {_cell(b.tolerance)} | "
