@@ -151,7 +151,7 @@ def plot(runs: list[dict], path: Path, title: str, stop_speed: float) -> None:
           source="Coulomb friction, mu_s = tan 20.9 deg (Jop et al. 2006)",
           tolerance="flows: p99 mean speed over 1 s above 1 mm/s (25 deg); full: stands (below 1 mm/s) at 15 and "
                     "19 deg",
-          minutes={"quick": 0.4, "full": 15.0},  # full: three layers of 1,920 grains to 2.5 s, estimated
+          minutes={"quick": 0.4, "full": 6.2},  # both measured, one thread
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.deposit import STOP_SPEED
