@@ -35,7 +35,7 @@ class Rheology:
     pore pressure per particle that dissipates by consolidation (Terzaghi 1943,
     ``mps_cli/consolidation.py``); with a ``friction_angle`` its yield stress
     is the Mohr-Coulomb strength of the recovered effective stress, regularised
-    like bingham (``mps_cli/rheology.py``). ``bingham``: a yield stress and a
+    like bingham (``mps_cli/rheology/``). ``bingham``: a yield stress and a
     plastic viscosity, regularised after Papanastasiou (1987); the keys of one
     model are refused for the others (``MODEL_KEYS``).
     """
@@ -59,7 +59,7 @@ class Rheology:
     # pressure minus the hydrostatic pore water pressure below water_level (m) and u_e
     effective_stress: str | None = None  # set (default "geostatic") only with a friction angle
     water_level: float | None = None
-    # granular (mu(I) in effective stress with dilatancy; rheology.py, docs/rheology.md#granular-sand)
+    # granular (mu(I) in effective stress with dilatancy; rheology/, docs/rheology.md#granular-sand)
     limit_friction_angle: float | None = None  # mu_2 = tan of it, degrees
     reference_number: float | None = None  # I0 (inertial) or J0 (viscous), dimensionless
     flow_number: str | None = None  # "inertial" (dry grains) | "viscous" (immersed grains)
@@ -73,7 +73,7 @@ class Rheology:
     critical_volume_fraction: float | None = None  # phi_c
     dilatancy: float | None = None  # K of tan(psi) = K (phi - phi_eq)
     constrained_modulus: float | None = None  # E_oed = 1/m_v, Pa: u_e source -E_oed gamma_dot tan(psi)
-    # elastoplastic (a deviatoric effective stress as state, Mohr-Coulomb; elastoplastic.py, docs/rheology.md)
+    # elastoplastic (a deviatoric effective stress as state, Mohr-Coulomb; rheology/elastoplastic.py, docs/rheology.md)
     shear_modulus: float | None = None  # G, Pa
     poisson_ratio: float | None = None  # nu of the skeleton: K0 = nu / (1 - nu), E_oed = 2 G (1 - nu) / (1 - 2 nu)
     cohesion: float | None = None  # c, Pa
@@ -103,7 +103,7 @@ class Rheology:
     @property
     def yields(self) -> bool:
         """A yield stress (bingham, liquefied with a friction angle, granular): the effective viscosity of
-        rheology.py."""
+        rheology/."""
         return self.model in ("bingham", "granular") or (self.liquefied and self.friction_angle is not None)
 
 
@@ -294,7 +294,7 @@ class SolverConfig:
     viscous_tolerance: float = 1.0e-10  # implicit: relative residual of each velocity component's solve
     coupled_stabilization: float = 1.0  # viscous_pressure = "coupled": beta of the pressure stabilisation (coupled.py)
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
-    # of the yield-stress law is taken from (rheology.py); 0: the instantaneous velocity
+    # of the yield-stress law is taken from (rheology/); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
 
 
@@ -485,7 +485,7 @@ MATERIAL_KEYS = {
     "rheology": Key("table", None, doc="[materials.<name>.rheology] (below); default newtonian"),
 }
 # [materials.<name>.rheology]; every key but `model` belongs to the models of MODEL_KEYS: "liquefied"
-# (consolidation.py; with friction_angle also rheology.py) or "bingham" (rheology.py), and is refused for the others
+# (consolidation.py; with friction_angle also rheology/) or "bingham" (rheology/), and is refused for the others
 RHEOLOGY_MODELS = ("newtonian", "liquefied", "bingham", "granular", "elastoplastic")
 FLOW_NUMBERS = ("inertial", "viscous")  # granular: I = gamma_dot d sqrt(rho_s / p'), or J = eta_f gamma_dot / p'
 PORE_FLUIDS = ("none", "water")  # granular: dry grains, or saturated with water (u_e, consolidation.py)
@@ -500,9 +500,9 @@ DEFAULT_MAX_VISCOSITY = 1000.0  # m^2/s, cap on the Bingham effective kinematic 
 RHEOLOGY_KEYS = {
     "model": Key("choice", "newtonian", choices=RHEOLOGY_MODELS,
                  doc="newtonian (constant nu), liquefied (excess pore pressure that consolidates; consolidation.py), "
-                     "bingham (yield stress; rheology.py), granular (mu(I) friction in effective stress with "
-                     "dilatancy; rheology.py), or elastoplastic (a deviatoric effective stress as state, "
-                     "Mohr-Coulomb; elastoplastic.py)"),
+                     "bingham (yield stress; rheology/), granular (mu(I) friction in effective stress with "
+                     "dilatancy; rheology/), or elastoplastic (a deviatoric effective stress as state, "
+                     "Mohr-Coulomb; rheology/elastoplastic.py)"),
     "consolidation_coefficient": Key("float", None, positive, unit="m^2/s", default_doc="required (liquefied)",
                                      doc="c_v of Terzaghi's consolidation equation"),
     "initial_pore_pressure_ratio": Key("float", 1.0, in_range(0.0, 1.0),
@@ -565,7 +565,7 @@ RHEOLOGY_KEYS = {
     "constrained_modulus": Key("float", None, positive, unit="Pa", default_doc="required (granular, pore water, "
                                "dilatancy > 0)", doc="E_oed = 1/m_v: the excess pore pressure changes by -E_oed "
                                "gamma_dot tan(psi) per second (consolidation with a volume-change source)"),
-    # elastoplastic (elastoplastic.py)
+    # elastoplastic (rheology/elastoplastic.py)
     "shear_modulus": Key("float", None, positive, unit="Pa", default_doc="required (elastoplastic)",
                          doc="elastoplastic: G of the hypoelastic law (loose sand at the low stresses of a 1 g model: "
                              "about 1-20 MPa, Hardin & Drnevich 1972; the step is implicit, so any G is stable)"),
@@ -583,7 +583,7 @@ RHEOLOGY_KEYS = {
                           "deviatoric stress where p' < -tension_cutoff"),
     "pressure_filter": Key("float", 0.03, non_negative, unit="s", doc="elastoplastic: T_p, the yield takes p' "
                            "low-pass filtered along the particle's path over ~T_p (the MPS pressure jumps from step to "
-                           "step; elastoplastic.py); 0: the step's p'"),
+                           "step; rheology/elastoplastic.py); 0: the step's p'"),
     "initial_stress": Key("choice", "k0", choices=("k0", "isotropic"),
                           doc="elastoplastic: the stress at t = 0, the geostatic K0 = nu / (1 - nu) state of a "
                               "deposit (the K0 procedure) or isotropic (s = 0)"),
@@ -1170,7 +1170,7 @@ def _poisson_at_yield(sin_phi: float, dim: int) -> float:
 
 
 def _elastoplastic(ctx: _Ctx, path: str, raw, r: dict, density: float) -> Rheology:
-    """The checked ``model = "elastoplastic"`` rheology (elastoplastic.py, docs/rheology.md#elasto-plastic-sand)."""
+    """The checked ``model = "elastoplastic"`` rheology (rheology/elastoplastic.py, docs/rheology.md#elasto-plastic-sand)."""
     p = f"{path}.rheology"
     for k, why in (("shear_modulus", "G > 0, Pa"), ("friction_angle", "phi in [0, 90) degrees")):
         if r[k] is None:

@@ -19,7 +19,7 @@ particle of another material (e.g. water) closer than 1.5 l0 is drained: the
 sand surface and the sand-water interface. The drained boundary therefore lies
 at the centres of the drained particles. Particles of a material with
 ``solidification = "dilatant"`` whose shear strain has reached its critical
-strain are drained too (rheology.py; the stepper adds them to the free-surface
+strain are drained too (rheology/; the stepper adds them to the free-surface
 flags it passes in).
 
 Time: backward Euler, so a large c_v never limits the step (the explicit limit
@@ -70,7 +70,7 @@ snapshots but does not change the viscosity (the liquefied material flows with
 its ``kinematic_viscosity`` like a newtonian one). With a ``friction_angle`` phi,
 the recovered effective stress gives the yield stress
 tau_y = max(sigma'_v0 - u_e, 0) tan(phi) of a regularised Bingham law
-(``rheology.py``), with the implicit viscous solve (``viscous.py``).
+(``rheology/``), with the implicit viscous solve (``viscous.py``).
 """
 
 from __future__ import annotations

@@ -161,7 +161,7 @@ class CoupledStep:
         particles `p` at x^n, u^n (their viscosity already updated), with the neighbour lists at x^n (`start`,
         `index` at re_lap; `near_s`, `near_i` at re_n). `velocity`: u^n in the momentum rows if not p.velocity
         (elasto-plastic sand: u^n + dt div(r s)/rho); `marker`: the central-pair marker of viscous._pair if not
-        p.effective_pressure (elastoplastic.py)."""
+        p.effective_pressure (rheology/elastoplastic.py)."""
         c, s = self.c, self.s
         dim, n = p.dim, p.n
         nd, count = op.number_density(p.position, near_s, near_i, c.re_n)

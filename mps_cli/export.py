@@ -18,7 +18,7 @@ from .output.vtu import VTUSeries
 # the point data `mps run` writes, in its order (run.py); the rest of a snapshot is resume state
 VTU_FIELDS = ("velocity", "pressure", "number_density", "free_surface", "frozen",
               "pore_pressure", "pore_pressure_ratio",  # liquefied materials only
-              "effective_viscosity", "shear_strain")  # yield-stress materials only (rheology.py)
+              "effective_viscosity", "shear_strain")  # yield-stress materials only (rheology/)
 
 
 class ExportError(RuntimeError):

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
-from .elastoplastic import coefficient_at_rest
+from .rheology.elastoplastic import coefficient_at_rest
 from .operators import DUMMY, FLUID, WALL
 from .particles import build_particles, reference_speed
 from .stepper import Constants

@@ -520,8 +520,15 @@ class AMGCG(LinearSolver):
             for c in range(self.block):
                 B[c::self.block, c] = 1.0
             kw["B"] = B
-        ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric",
-                                               strength=("symmetric", {"theta": self.strength_theta}), **kw)
+        # pyamg estimates spectral radii from numpy's global random generator, unseeded: a fixed seed for the set-up
+        # (the caller's generator state put back) makes a run repeat itself bit for bit at a given thread count
+        state = np.random.get_state()
+        np.random.seed(20261223)
+        try:
+            ml = pyamg.smoothed_aggregation_solver(A, max_coarse=self.max_coarse, symmetry="symmetric",
+                                                   strength=("symmetric", {"theta": self.strength_theta}), **kw)
+        finally:
+            np.random.set_state(state)
         mats = [lv.A.tocsr() for lv in ml.levels]
         n = np.array([M.shape[0] for M in mats], dtype=np.int64)
         vo = np.concatenate(([0], np.cumsum(n))).astype(np.int64)

@@ -118,7 +118,7 @@ def granular_pair_viscosity(nu_i, nu_j, rho_i, rho_j, s_i, s_j):
     """Kinematic viscosity (m^2/s) between two granular particles with effective pressures s_i, s_j > 0 (Pa), felt
     by i: ((s_i + s_j) / 2) H(mu_i / s_i, mu_j / s_j) / rho_i, H the harmonic mean, mu = nu rho.
 
-    A granular particle's viscosity is its effective pressure times a factor of its shear rate (rheology.py,
+    A granular particle's viscosity is its effective pressure times a factor of its shear rate (rheology/,
     "Granular sand"): the pair takes the mean pressure, which is the pressure half-way between them where it varies
     linearly (the stress the pair carries across the plane between them), and the harmonic mean of the rate factors,
     so that a yielded particle next to a plug still shears (as the harmonic mode does for the Bingham law). The

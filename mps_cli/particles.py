@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import consolidation, elastoplastic, rheology
+from . import consolidation, rheology
+from .rheology import elastoplastic
 from .case import Case
 from .operators import DUMMY, FLUID, WALL
 
@@ -38,17 +39,17 @@ class Particles:
     # vertical effective stress sigma'_v0, (N,) Pa each, 0 outside the liquefied materials
     pore_pressure: np.ndarray | None = None
     effective_stress0: np.ndarray | None = None
-    # yield-stress materials only (rheology.py), else None: accumulated shear strain (N,), dimensionless
+    # yield-stress materials only (rheology/), else None: accumulated shear strain (N,), dimensionless
     shear_strain: np.ndarray | None = None
     # yield-stress materials with solver.shear_rate_filter > 0 only, else None: the low-pass filtered velocity
     # (N, dim) m/s that the shear rate is taken from (rheology.filter_velocity)
     filtered_velocity: np.ndarray | None = None
-    # granular materials only (rheology.py, "Granular sand"), else None: the solid volume fraction phi (N,) (state),
+    # granular materials only (rheology/, "Granular sand"), else None: the solid volume fraction phi (N,) (state),
     # and, from the last viscosity update, the effective pressure p' (N,) Pa and the flow number I or J (N,)
     volume_fraction: np.ndarray | None = None
     effective_pressure: np.ndarray | None = None
     flow_number: np.ndarray | None = None
-    # elasto-plastic materials only (elastoplastic.py), else None: the deviatoric effective stress s (N, dim, dim) Pa
+    # elasto-plastic materials only (rheology/elastoplastic.py), else None: the deviatoric effective stress s (N, dim, dim) Pa
     # (state), the return ratio r of its last update (N,) (1 elastic, < 1 yielded, 0 no skeleton; state) and the
     # accumulated plastic shear strain (N,) (state); their p' is `effective_pressure`
     stress: np.ndarray | None = None

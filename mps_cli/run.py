@@ -194,14 +194,14 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
             if parts.pore_pressure is not None:  # liquefied materials (consolidation.py)
                 fields["pore_pressure"] = parts.pore_pressure
                 fields["pore_pressure_ratio"] = pore_pressure_ratio(parts.pore_pressure, parts.effective_stress0)
-            if h5.effective_viscosity:  # yield-stress materials (rheology.py)
+            if h5.effective_viscosity:  # yield-stress materials (rheology/)
                 fields["effective_viscosity"] = parts.viscosity
-            if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
+            if parts.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology/)
                 fields["shear_strain"] = parts.shear_strain
-            for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
+            for k in GRANULAR_FIELDS:  # granular materials (rheology/)
                 if getattr(parts, k) is not None:
                     fields[k] = getattr(parts, k)
-            if parts.stress is not None:  # elasto-plastic materials (elastoplastic.py)
+            if parts.stress is not None:  # elasto-plastic materials (rheology/elastoplastic.py)
                 fields.update(elastoplastic_fields(parts))
             if bodies is not None:  # rigid bodies: the body index of each particle (-1 off the bodies)
                 fields["body"] = parts.body

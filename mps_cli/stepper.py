@@ -6,8 +6,8 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 1. neighbours   cell-linked list, kept while no particle moved more than skin/2
 2. explicit     u* = u + dt (nu lap u + g)                    (paper eq. 2)
                 or, with solver.viscosity_scheme = "implicit", u* - dt nu lap u* = u + dt (g - grad P^n/rho),
-                then u* += dt grad P^n/rho (viscous.py); first the effective viscosity of flow-dependent
-                (bingham) materials from the MPS strain rate      (rheology.py)
+                then u* += dt grad P^n/rho (viscous.py); first the stress models' phase: the effective
+                viscosity of the rate laws, the elasto-plastic stress force  (rheology/)
 3. predict      x* = x + dt u*
 4. collision    approaching pairs closer than the collision distance
 5. density      n* at the predicted positions
@@ -18,9 +18,11 @@ Follow a step from top to bottom in :meth:`Stepper.step` (Koshizuka & Oka
 10. consolidation  excess pore pressure of liquefied materials, du_e/dt = c_v lap u_e
                    (consolidation.py; only when some material is liquefied or granular with pore water);
                    granular: first the dilatancy source -E_oed gamma_dot tan psi per particle, last the
-                   volume fraction phi (rheology.py)
+                   volume fraction phi (rheology/granular.py)
 
-Elasto-plastic materials (elastoplastic.py; only with rheology.model = "elastoplastic"): in 2 the stress force
+The materials' stress models answer the step's calls in mps_cli/rheology/__init__.py (StressModels: before the
+viscous solve, after the correction, in and after the consolidation); each does nothing for a case without it.
+Elasto-plastic materials (rheology/elastoplastic.py): in 2 the stress force
 div(r s^n)/rho is added to u^n and the elastic increment is the viscosity r G dt/rho of the implicit solve; after 9
 (phase "stress") the deviatoric stress is updated with the solve's velocity and returned to the yield surface, its
 plastic volume change a source of u_e before 10.
@@ -48,10 +50,9 @@ from numba import njit, prange
 from . import bodies as bd
 from . import consolidation as cons
 from . import coupled as cp
-from . import elastoplastic as ep
 from . import operators as op
 from . import pressure as ppe
-from . import rheology as rheo
+from .rheology import StressModels
 from . import viscous as visc
 from .case import Case
 from .linsolve import make_solver
@@ -184,34 +185,25 @@ class Stepper:
         self._list_pos = None  # positions at the last build
         self._widths = (0, 0)  # neighbour-buffer widths of the next build (from the last one)
         self.rebuilds = 0
-        # 2. effective viscosity of flow-dependent materials, implicit viscous solve; None (old path) when unused
-        self.rheology = rheo.Rheology(case, self.c.re_n, self.c.n0, self.c.re_lap) if rheo.active(case) else None
+        # 2. the materials' stress models (rheology/: rate laws, elasto-plastic sand; each call a no-op without them),
+        # the implicit viscous solve (None: the explicit viscosity of the paper's eq. 2)
+        self.stress = StressModels(case, self.c.re_n, self.c.n0, self.c.re_lap)
         self.viscous = (visc.ImplicitViscosity(self.c.dim, self.c.n0_lap, self.c.lam, self.c.re_lap, self.visc_mode,
                                                s.max_iterations, s.linear_solver, s.viscous_tolerance,
-                                               coupled=rheo.granular_active(case) or ep.active(case))
+                                               coupled=self.stress.central_pairs)
                         if s.viscosity_scheme == "implicit" else None)
         # 2-9 in one system when solver.viscous_pressure = "coupled" (coupled.py); else None
         self.coupled = (cp.CoupledStep(self.c, self.viscous, s, self.gravity)
                         if self.viscous is not None and s.viscous_pressure == "coupled" else None)
-        # elasto-plastic materials: the stress force in 2, the elastic increment in the viscous solve, the stress
-        # update after 9 (elastoplastic.py); None (and no cost) when there are none
-        self.elastoplastic = ep.ElastoPlastic(case, self.c.re_n, self.c.n0) if ep.active(case) else None
         # 10. consolidation of liquefied materials; None (and no cost) when there are none
         self.consolidation = (cons.Consolidation(case, self.c.n0_lap, self.c.lam, self.c.re_lap, s.max_iterations)
                               if cons.active(case) else None)
         # rigid bodies ([[body]]): their motion and the forces on them; None (and no cost) when there are none
         self.bodies = bd.Bodies(case, particles) if case.bodies else None
-        if self.rheology is not None and particles.shear_strain is None:  # particles not from build_particles
-            particles.shear_strain = np.zeros(particles.n)
-        if self.rheology is not None and s.shear_rate_filter > 0 and particles.filtered_velocity is None:
-            particles.filtered_velocity = particles.velocity.copy()
         if self.consolidation is not None and particles.pore_pressure is None:  # particles not from build_particles
             particles.pore_pressure, particles.effective_stress0 = cons.initial_state(
                 case, particles.position, particles.material, particles.kind)
-        if self.elastoplastic is not None and particles.stress is None:  # particles not from build_particles
-            particles.stress, particles.yield_ratio, particles.effective_pressure = self.elastoplastic.initial_state(
-                particles.position, particles.material, particles.kind, particles.pore_pressure)
-            particles.plastic_strain = np.zeros(particles.n)
+        self.stress.initial_state(particles)  # the same, for the stress models' state (after u_e: the K0 state)
 
     # ------------------------------------------------------------------ helpers
     def _tick(self, name: str, t0: float) -> float:
@@ -267,25 +259,10 @@ class Stepper:
 
         # 2-3. viscosity and gravity, prediction (paper eq. 2; implicit: viscous.py)
         p.density = op.wall_density(p.position, p.kind, p.density, near_s, near_i, c.re_n)
-        if self.rheology is not None:  # effective viscosity from the strain rate at x^n, u^n (rheology.py)
-            u_rate = p.velocity
-            if p.filtered_velocity is not None:  # solver.shear_rate_filter: from the filtered velocity (rheology.py)
-                p.filtered_velocity = rheo.filter_velocity(p.filtered_velocity, p.velocity, dt, s.shear_rate_filter)
-                u_rate = p.filtered_velocity
-            p.viscosity = self.rheology.viscosity(p.position, u_rate, p.kind, p.material, p.viscosity, near_s, near_i,
-                                                  start, index, p.pore_pressure, p.effective_stress0, p.shear_strain,
-                                                  p.pressure, p.volume_fraction, p.free_surface)
-            p.shear_strain = self.rheology.strain(p.shear_strain, p.material, p.kind, dt)
-            if self.rheology.granular:  # granular: p' and I of this viscosity, written with the snapshots
-                p.effective_pressure, p.flow_number = self.rheology.effective_pressure, self.rheology.number
-        vel_n, marker = p.velocity, p.effective_pressure  # u^n of the viscous solve; the central-pair marker
-        if self.elastoplastic is not None:  # u^n + dt div(r s^n)/rho, and nu + r G dt/rho (elastoplastic.py)
-            nu_ep, marker_ep = self.elastoplastic.viscosity(p.material, p.kind, p.yield_ratio, dt)
-            plastic = marker_ep > 0.0
-            p.viscosity = np.where(plastic, nu_ep, p.viscosity)
-            marker = marker_ep if marker is None else np.where(plastic, 1.0, marker)
-            vel_n = p.velocity + dt * self.elastoplastic.acceleration(p.position, p.stress, p.yield_ratio, p.kind,
-                                                                      p.material, p.free_surface, near_s, near_i)
+        # the stress models (rheology/): viscosity from the strain rate, the elasto-plastic stress force; u^n of the
+        # viscous solve (plus that force) and its central-pair marker
+        vel_n, marker = self.stress.before_viscous(p, dt, near_s, near_i, start, index)
+        u_solved = None  # the viscous solve's velocity, where the bodies or the stress models need it
         if self.coupled is not None:  # 2-9: velocity and pressure from one system at x^n (coupled.py)
             return self._coupled_finish(p, dt, x_n, start, index, near_s, near_i, t, vel_n, marker)
         if self.viscous is None:
@@ -309,7 +286,7 @@ class Stepper:
                                                   self.gravity, dt, acc_prev, marker)
             # the solved velocity (before the last pressure gradient is taken off again): the bodies' viscous force
             # and the elasto-plastic stress update (the velocity its elastic increment was taken with) use it
-            if bodies is not None or self.elastoplastic is not None:
+            if bodies is not None or self.stress.needs_solved_velocity:
                 u_solved = u_star if acc_prev is None else u_star + dt * acc_prev * (p.kind == op.FLUID)[:, None]
             if bodies is not None:  # the viscous force on each body, with the solved velocity (bodies.py)
                 bodies.viscous_force(p.position, u_solved, p.kind, p.viscosity, p.density, start, index, c.re_lap,
@@ -370,25 +347,11 @@ class Stepper:
             bodies.pressure_force(x_star, pressure, p.kind, near_s, near_i, c.re_n, c.n0)
             bodies.end_step(p)
             t = self._tick("bodies", t)
-        if self.elastoplastic is not None:  # the stress update at x^{n+1} with the solve's velocity (elastoplastic.py)
-            self._update_stress(p, dt, near_s, near_i, u_solved)
-            t = self._tick("stress", t)
+        if self.stress.after_correction(p, dt, near_s, near_i, u_solved):
+            t = self._tick("stress", t)  # the elasto-plastic stress at x^{n+1} with the solve's velocity (rheology/)
 
         self._consolidate(p, dt, x_star, x_n, surface, start, index, t)
         return StepInfo(iters, res, math.sqrt(float(speed2.max(initial=0.0))), int(surface.sum()))
-
-    def _update_stress(self, p, dt, near_s, near_i, u_elastic) -> None:
-        """The elasto-plastic stress update after the correction: s, r, the plastic strain and p' of the elasto-plastic
-        particles, and (wet sand) the dilatancy's local source in u_e before the consolidation."""
-        e = self.elastoplastic
-        p.stress, p.yield_ratio, dgam, deps, p_eff = e.update(p.position, u_elastic, p.pressure, p.kind, p.material,
-                                                              p.stress, near_s, near_i, p.pore_pressure, dt,
-                                                              p.effective_pressure)
-        p.plastic_strain = p.plastic_strain + dgam
-        # p.effective_pressure is set from the initial state on (build_particles, or this class's __init__)
-        p.effective_pressure = np.where(e.selected(p.material, p.kind), p_eff, p.effective_pressure)
-        if p.pore_pressure is not None and deps.any():
-            p.pore_pressure = e.dilatancy(p.pore_pressure, deps, p.material)
 
     def _coupled_finish(self, p, dt, x_n, start, index, near_s, near_i, t, vel_n=None, marker=None) -> StepInfo:
         """Steps 2-9 of a coupled step (coupled.py: velocity, position and pressure from one system at x^n), then
@@ -397,27 +360,20 @@ class Stepper:
         u, x_new, pressure, n_n, surface = self.coupled.step(p, dt, start, index, near_s, near_i, vel_n, marker)
         t = self._tick("solve", t)
         p.velocity, p.position, p.pressure, p.number_density, p.free_surface = u, x_new, pressure, n_n, surface
-        if self.elastoplastic is not None:  # the stress update with the coupled solve's u^{n+1} (elastoplastic.py)
-            self._update_stress(p, dt, near_s, near_i, u)
+        if self.stress.after_correction(p, dt, near_s, near_i, u):  # with the coupled solve's u^{n+1} (rheology/)
             t = self._tick("stress", t)
         self._consolidate(p, dt, x_new, x_n, surface, start, index, t)
         speed = math.sqrt(float(np.einsum("id,id->i", u, u)[p.kind == op.FLUID].max(initial=0.0)))
         return StepInfo(1, self.coupled.residual, speed, int(surface.sum()))
 
     def _consolidate(self, p, dt, x_star, x_n, surface, start, index, t) -> None:
-        """10. Consolidation (liquefied and granular materials) and the granular volume fraction, after the move."""
-        # 10. consolidation (liquefied materials): backward Euler at x*, drained on the free surface
-        if self.consolidation is not None:
-            drained = surface  # free surface; with a dilatant material also the particles past its gamma_c
-            dilated = None if self.rheology is None else self.rheology.dilated(p.shear_strain, p.material, p.kind)
-            if dilated is not None:
-                drained = surface | dilated
-            u = p.pore_pressure
-            if self.rheology is not None:  # granular dilatancy: the local, stiff part of the source (rheology.py)
-                u = self.rheology.dilatancy(u, p.volume_fraction, p.material, p.kind, dt)
+        """10. Consolidation of u_e (liquefied and wet granular or elasto-plastic materials), with the stress models'
+        drained particles and local source, then their state after it (the granular volume fraction)."""
+        if self.consolidation is not None:  # backward Euler at x*, drained on the free surface (consolidation.py)
+            drained = self.stress.drained(p, surface)
+            u = self.stress.pore_pressure_source(p, dt)
             p.pore_pressure = self.consolidation.step(x_star, p.material, p.kind, u, drained, start, index, dt,
                                                       x_n, p.position)
             t = self._tick("consolidation", t)
-        if self.rheology is not None and self.rheology.granular:  # solid volume fraction (rheology.py)
-            p.volume_fraction = self.rheology.volume_fraction(p.volume_fraction, p.pore_pressure, p.material, p.kind, dt)
+        if self.stress.after_consolidation(p, dt):
             self._tick("consolidation", t)

@@ -2,7 +2,7 @@
 
 The explicit prediction (the reference paper's eq. 2) u* = u + dt (nu lap u + g)
 is stable only for dt <= lambda / (2 d nu) (``stepper.Constants.viscous_dt_limit``);
-the effective viscosities of a yield-stress material (``rheology.py``) are
+the effective viscosities of a yield-stress material (``rheology/``) are
 orders of magnitude beyond it. Here the viscous term is taken at the new time,
 per velocity component:
 

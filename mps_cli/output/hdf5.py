@@ -20,18 +20,18 @@ Layout (documented in docs/user-guide/outputs.md; fields may be added, never ren
                                        Bingham value for yield-stress materials, the material's for other
                                        fluids, for walls that of the fluid next to them or 0); only when a
                                        material has a yield stress (bingham, liquefied with friction_angle;
-                                       rheology.py)
+                                       rheology/)
         shear_strain      (N,)         accumulated shear strain sum gamma_dot dt (solidification at
                                        critical_shear_strain); same condition as effective_viscosity
         filtered_velocity (N, dim)     m/s, the low-pass filtered velocity of the shear rate
                                        (solver.shear_rate_filter > 0 with a yield-stress material only)
         volume_fraction   (N,)         solid volume fraction phi      } only when a material is granular
-        effective_pressure (N,) Pa     p' of the mu(I) law            } (rheology.py); 0 outside the
+        effective_pressure (N,) Pa     p' of the mu(I) law            } (rheology/); 0 outside the
         flow_number       (N,)         inertial number I or viscous   } granular materials
                                        number J (1e6 where p' = 0)
         deviatoric_stress (N, dim, dim) Pa  s, the deviatoric effective stress   } only when a material is
         yield_ratio       (N,)         r of the last return: 1 elastic, < 1    } elasto-plastic
-                                       yielded, 0 no skeleton (p' <= 0)        } (elastoplastic.py); zero
+                                       yielded, 0 no skeleton (p' <= 0)        } (rheology/elastoplastic.py); zero
         plastic_strain    (N,)         accumulated plastic shear strain        } outside those materials;
         yielded           (N,) int8    1 where r < 1                           } their p' is effective_pressure
 
@@ -149,16 +149,16 @@ class HDF5Writer:
                 g.create_dataset("pore_pressure", data=particles.pore_pressure, **self.opts)
                 g.create_dataset("pore_pressure_ratio", data=pore_pressure_ratio(
                     particles.pore_pressure, particles.effective_stress0), **self.opts)
-            if self.effective_viscosity:  # yield-stress materials (rheology.py)
+            if self.effective_viscosity:  # yield-stress materials (rheology/)
                 g.create_dataset("effective_viscosity", data=particles.viscosity, **self.opts)
-            if particles.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology.py)
+            if particles.shear_strain is not None:  # yield-stress materials: accumulated shear strain (rheology/)
                 g.create_dataset("shear_strain", data=particles.shear_strain, **self.opts)
-            if particles.filtered_velocity is not None:  # solver.shear_rate_filter > 0 (rheology.py)
+            if particles.filtered_velocity is not None:  # solver.shear_rate_filter > 0 (rheology/)
                 g.create_dataset("filtered_velocity", data=particles.filtered_velocity, **self.opts)
-            for k in GRANULAR_FIELDS:  # granular materials (rheology.py)
+            for k in GRANULAR_FIELDS:  # granular materials (rheology/)
                 if getattr(particles, k) is not None:
                     g.create_dataset(k, data=getattr(particles, k), **self.opts)
-            if particles.stress is not None:  # elasto-plastic materials (elastoplastic.py)
+            if particles.stress is not None:  # elasto-plastic materials (rheology/elastoplastic.py)
                 for k, v in elastoplastic_fields(particles).items():
                     g.create_dataset(k, data=v, **self.opts)
             g.attrs["complete"] = 1

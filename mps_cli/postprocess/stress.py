@@ -1,4 +1,4 @@
-"""Measures of the elasto-plastic sand's stress state (mps_cli/elastoplastic.py; docs/validation/elastoplastic.md).
+"""Measures of the elasto-plastic sand's stress state (mps_cli/rheology/elastoplastic.py; docs/validation/elastoplastic.md).
 
 A sand block at rest (cases/elastoplastic_at_rest.toml) is measured by:
 

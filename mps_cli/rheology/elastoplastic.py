@@ -1,13 +1,13 @@
 """Elasto-plastic effective-stress sand (``rheology.model = "elastoplastic"``; docs/rheology.md#elasto-plastic-sand).
 
-The rate laws of rheology.py tie the deviatoric stress to the strain rate, so a deposit at rest is held only by
+The rate laws (rate.py) tie the deviatoric stress to the strain rate, so a deposit at rest is held only by
 its particles' jiggle and creeps. Here the deviatoric effective stress s (Pa, symmetric and traceless in the
 ``dimension`` directions; in 2D plane strain s_zz = 0) is state, carried per particle and written to the snapshots.
 The total stress of a sand particle is
 
     sigma = -P I + s,        p' = Pbar - p_w - u_e          (Pa; tension positive in sigma, p' > 0 in compression)
 
-with P the pressure of the pressure equation (the mean stress), Pbar its neighbour average (rheology.py), p_w the
+with P the pressure of the pressure equation (the mean stress), Pbar its neighbour average (stress.py), p_w the
 hydrostatic pore water pressure below ``water_level`` (wet sand only) and u_e the excess pore pressure of
 consolidation.py (wet sand only). Per step of dt:
 
@@ -80,13 +80,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .case import PORE_WATER_DENSITY, Case
-from .consolidation import overburden_stress
-from .jit import PRANGE
-from .operators import DUMMY, FLUID, distance2, gradient_correction, weight
-from .rheology import pressure_effective_stress, velocity_gradient
-
-CORRECTION_MIN_EIGEN = 0.3  # corrective matrix where its smallest eigenvalue is at least this (rheology.py's value)
+from ..case import PORE_WATER_DENSITY, Case
+from ..consolidation import overburden_stress
+from ..jit import PRANGE
+from ..operators import DUMMY, FLUID, distance2, gradient_correction, weight
+from .kinematics import CORRECTION_MIN_EIGEN, velocity_gradient
+from .stress import pressure_effective_stress
 
 
 def materials(case: Case) -> np.ndarray:
