@@ -1,4 +1,4 @@
-"""Regularised Bingham rheology (mps_cli/rheology.py) and the implicit viscous solve (mps_cli/viscous.py).
+"""Regularised Bingham rheology (mps_cli/rheology/) and the implicit viscous solve (mps_cli/viscous.py).
 
 Validation: the 2D viscoplastic slump of cases/bingham_slump.toml against the final shallow-layer profile of
 Liu & Mei (1989, J. Fluid Mech. 207:505), h(x) = sqrt(2 tau_y (x_N - x) / (rho g)).
@@ -15,6 +15,7 @@ import pytest
 
 from mps_cli import operators as op
 from mps_cli import rheology as rheo
+from mps_cli.rheology import kinematics, rate, stress, viscoplastic
 from mps_cli.case import CaseError, case_to_dict, load_case, parse_case
 from mps_cli.neighbors import neighbor_list
 from mps_cli.output.hdf5 import read_snapshots
@@ -55,8 +56,8 @@ def test_shear_rate_of_linear_fields_is_exact_in_the_interior(field, exact):
     kind = np.zeros(len(pos), dtype=np.int8)
     start, index = neighbor_list(pos, re)
     inner = interior(pos, re)
-    for min_eigen in (0.0, rheo.CORRECTION_MIN_EIGEN):  # plain and corrected gradient agree on a full lattice
-        g = rheo.shear_rate(pos, vel, kind, start, index, re, n0, min_eigen)
+    for min_eigen in (0.0, kinematics.CORRECTION_MIN_EIGEN):  # plain and corrected gradient agree on a full lattice
+        g = kinematics.shear_rate(pos, vel, kind, start, index, re, n0, min_eigen)
         assert np.allclose(g[inner], exact, rtol=1e-10, atol=1e-10)
 
 
@@ -71,8 +72,8 @@ def test_corrected_shear_rate_is_exact_on_a_disordered_lattice():
     kind = np.zeros(len(pos), dtype=np.int8)
     start, index = neighbor_list(pos, re)
     inner = interior(pos, re)
-    g = rheo.shear_rate(pos, vel, kind, start, index, re, n0, rheo.CORRECTION_MIN_EIGEN)
-    plain = rheo.shear_rate(pos, vel, kind, start, index, re, n0, 0.0)
+    g = kinematics.shear_rate(pos, vel, kind, start, index, re, n0, kinematics.CORRECTION_MIN_EIGEN)
+    plain = kinematics.shear_rate(pos, vel, kind, start, index, re, n0, 0.0)
     assert np.allclose(g[inner], 3.0, rtol=1e-9)
     assert np.abs(plain[inner] - 3.0).max() > 0.05
 
@@ -84,12 +85,12 @@ def test_papanastasiou_limits():
     gam = np.array([0.0, 1e-12, 1e-6, 1e-3, 0.1, 1.0, 10.0, 1e3, 1e6])
     n = gam.size
     material, kind = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8)
-    model = np.array([rheo.BINGHAM])
+    model = np.array([viscoplastic.BINGHAM])
     nu0 = np.full(n, -1.0)
     NO_STRAIN, NO_GAMMA_C = np.zeros(n), np.array([np.inf])  # no solidification
 
     def nu(tau_over_rho, nu_p=0.01, m=100.0, cap=np.inf):
-        return rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([nu_p]), np.array([tau_over_rho]),
+        return viscoplastic.effective_viscosity(gam, material, kind, nu0, model, np.array([nu_p]), np.array([tau_over_rho]),
                                         np.array([m]), np.array([cap]), np.zeros(n), NO_STRAIN, NO_GAMMA_C)
 
     assert np.array_equal(nu(0.0), np.full(n, 0.01))
@@ -103,17 +104,17 @@ def test_papanastasiou_limits():
     assert capped.max() == 1.0 and np.array_equal(capped, np.minimum(v, 1.0))
     # walls (kind != 0) and other materials keep the viscosity they had
     kind[0], material[1] = 1, -1
-    other = rheo.effective_viscosity(gam, material, kind, nu0, model, np.array([0.01]), np.array([0.05]),
+    other = viscoplastic.effective_viscosity(gam, material, kind, nu0, model, np.array([0.01]), np.array([0.05]),
                                      np.array([100.0]), np.array([np.inf]), np.zeros(n), NO_STRAIN, NO_GAMMA_C)
     assert other[0] == -1.0 and other[1] == -1.0
     # a per-particle yield stress (liquefied) adds to the material's
-    per = rheo.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
+    per = viscoplastic.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
                                    np.array([0.01]), np.array([0.0]), np.array([100.0]), np.array([np.inf]),
                                    np.full(n, 0.05), NO_STRAIN, NO_GAMMA_C)
     assert np.array_equal(per, v)
     # a particle whose accumulated strain has reached the critical strain is solid: the cap, whatever its rate
     strain = np.where(np.arange(n) % 2 == 0, 0.5, 0.1)
-    solid = rheo.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
+    solid = viscoplastic.effective_viscosity(gam, np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int8), nu0, model,
                                      np.array([0.01]), np.array([0.05]), np.array([100.0]), np.array([7.0]),
                                      np.zeros(n), strain, np.array([0.3]))
     assert np.array_equal(solid, np.where(strain >= 0.3, 7.0, np.minimum(v, 7.0)))
@@ -367,13 +368,13 @@ def test_filtered_velocity_is_an_exact_exponential_low_pass():
     the steps; a velocity that flips sign every step (the particle jiggle of MPS) is cut to a / (2 - a) of its
     amplitude, a = 1 - exp(-dt/T_f): 1% at T_f = 50 dt."""
     u = np.array([[2.0, -1.0]])
-    one = rheo.filter_velocity(np.zeros_like(u), u, 0.3, 0.5)
-    two = rheo.filter_velocity(rheo.filter_velocity(np.zeros_like(u), u, 0.1, 0.5), u, 0.2, 0.5)
+    one = kinematics.filter_velocity(np.zeros_like(u), u, 0.3, 0.5)
+    two = kinematics.filter_velocity(kinematics.filter_velocity(np.zeros_like(u), u, 0.1, 0.5), u, 0.2, 0.5)
     assert np.allclose(one, u * (1.0 - math.exp(-0.6)), rtol=1e-14) and np.allclose(two, one, rtol=1e-14)
     dt, t_f = 1e-3, 0.05
     ub = np.zeros((1, 2))
     for k in range(2000):
-        ub = rheo.filter_velocity(ub, (-1.0) ** k * u, dt, t_f)
+        ub = kinematics.filter_velocity(ub, (-1.0) ** k * u, dt, t_f)
     a = -math.expm1(-dt / t_f)
     assert np.allclose(np.abs(ub), a / (2.0 - a) * np.abs(u), rtol=1e-6)
     assert np.all(np.abs(ub) < 0.011 * np.abs(u))
@@ -447,7 +448,7 @@ def test_liquefied_yield_stress_is_mohr_coulomb_of_the_effective_stress():
     assert parse_case(case_to_dict(case), "again") == case
     p = build_particles(case)
     c = Constants.from_case(case)
-    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    rh = rate.Rheology(case, c.re_n, c.n0, c.re_lap)
     fluid = p.kind == 0
     assert np.array_equal(rh.yield_stress(p.material, p.kind, p.pore_pressure, p.effective_stress0), np.zeros(p.n))
     half = p.pore_pressure * 0.5
@@ -482,12 +483,12 @@ def test_current_effective_stress_is_the_mean_pressure_less_the_hydrostatic_pore
         _sand_block(0.5, water_level=0.2)
     p = build_particles(case)
     c = Constants.from_case(case)
-    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    rh = rate.Rheology(case, c.re_n, c.n0, c.re_lap)
     z = p.position[:, 1]
     pressure = 1900.0 * 9.81 * (0.1 - z)  # a linear field, continued into the walls
     start, index = neighbor_list(p.position, c.re_n)
     levels = np.full(p.n, 0.1)
-    current = rheo.current_effective_stress(p.position, pressure, p.kind, start, index, c.re_n, levels, rh.rho_w_g)
+    current = stress.current_effective_stress(p.position, pressure, p.kind, start, index, c.re_n, levels, rh.rho_w_g)
     x = p.position[:, 0]
     inner = (p.kind == 0) & (x > 3 * L0) & (x < 0.1 - 3 * L0) & (z > 3 * L0) & (z < 0.1 - 3 * L0)
     assert inner.sum() >= 9
@@ -573,7 +574,7 @@ def test_shear_strain_accumulates_the_shear_rate_and_solidifies_at_the_critical_
     p = build_particles(case)
     assert p.shear_strain is not None and np.all(p.shear_strain == 0.0)
     c = Constants.from_case(case)
-    rh = rheo.Rheology(case, c.re_n, c.n0, c.re_lap)
+    rh = rate.Rheology(case, c.re_n, c.n0, c.re_lap)
     fluid = p.kind == 0
     x = p.position
     interior = fluid & (x[:, 0] > 3 * L0) & (x[:, 0] < 0.1 - 3 * L0) & (x[:, 1] > 3 * L0) & (x[:, 1] < 0.1 - 3 * L0)

@@ -1,4 +1,4 @@
-"""The elasto-plastic sand (``rheology.model = "elastoplastic"``, mps_cli/elastoplastic.py): its return mapping and
+"""The elasto-plastic sand (``rheology.model = "elastoplastic"``, mps_cli/rheology/elastoplastic.py): its return mapping and
 objective stress rate against their closed forms, its stress divergence against a linear field, its case keys, its
 state in the output and on resume, and a 3D block that keeps its K0 state. The block at rest in 2D, the strip footing,
 the drained slope, the incline and the dry collapses are benchmarks (mps_cli/validation/elastoplastic_*.py, run by
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from mps_cli import elastoplastic as ep
+from mps_cli.rheology import elastoplastic as ep
 from mps_cli.case import CaseError, case_to_dict, load_case, parse_case
 from mps_cli.operators import FLUID, WALL
 from mps_cli.particles import build_particles
@@ -110,7 +110,7 @@ def test_initial_state_is_k0(at_rest_coarse):
 
 def test_stress_divergence_of_a_linear_field(at_rest_coarse):
     """div s exact for a linear field at every sand particle away from the free surface, also beside the walls
-    (which hold the stress of the sand next to them: mps_cli/elastoplastic.py, wall_stress)."""
+    (which hold the stress of the sand next to them: mps_cli/rheology/elastoplastic.py, wall_stress)."""
     case, p = at_rest_coarse
     st = Stepper(case, p)
     start, index, ns, ni = st._neighbors(p.position)
@@ -175,7 +175,7 @@ def test_case_round_trip():
 
 def test_dilatancy_is_a_pore_pressure_source():
     """Wet sand: the plastic volume change sin(psi) d gamma_p lowers u_e by E_oed times it, E_oed = 2 G (1 - nu) /
-    (1 - 2 nu) (mps_cli/elastoplastic.py, 4.); dry sand and other materials keep theirs."""
+    (1 - 2 nu) (mps_cli/rheology/elastoplastic.py, 4.); dry sand and other materials keep theirs."""
     case = load_case(ROOT / "cases" / "elastoplastic_drained_slope.toml", ["materials.sand.rheology.dilatancy_angle=10.0"])
     e = ep.ElastoPlastic(case, 0.021, 6.5)
     material = np.array([0, 0, 1])

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mps_cli import rheology as rh
+from mps_cli.rheology import granular as rg
+from mps_cli.rheology import rate
 from mps_cli.case import CaseError, load_raw, parse_case
 
 ROOT = Path(__file__).resolve().parent.parent
-GRANULAR = rh.GRANULAR
+GRANULAR = rg.GRANULAR
 
 
 def _kernel_args(**kw):
@@ -26,7 +27,7 @@ def _kernel_args(**kw):
 def _viscosity(gamma, p_eff, phi, **kw):
     a = _kernel_args(**kw)
     n = len(gamma)
-    return rh.granular_viscosity(np.asarray(gamma, float), np.asarray(p_eff, float), np.asarray(phi, float),
+    return rg.granular_viscosity(np.asarray(gamma, float), np.asarray(p_eff, float), np.asarray(phi, float),
                                  np.zeros(n, np.int32), np.zeros(n, np.int8), np.zeros(n), np.array([GRANULAR]),
                                  a["nu_base"], a["mu_s"], a["dmu"], a["x0"], a["inertial"], a["d"], a["rho_s"],
                                  a["eta_f"], a["big_k"], a["phi_c"], a["m"], a["nu_max"], a["rho"])
@@ -52,7 +53,7 @@ def test_the_viscosity_is_finite_at_rest_and_the_base_one_without_contact_stress
     nu, number, _ = _viscosity([0.0, 0.0], [500.0, 0.0], [0.58, 0.58])
     assert nu[0] == pytest.approx(1e-5 + (0.38 * 1000.0 + 0.26 * (1e-3 / 500.0) / 0.3) * 500.0 / 1900.0, rel=1e-12)
     assert nu[1] == 1e-5
-    assert number[1] == rh.NUMBER_AT_ZERO_PRESSURE
+    assert number[1] == rg.NUMBER_AT_ZERO_PRESSURE
 
 
 def test_dilatancy_angle_sign_and_friction():
@@ -71,7 +72,7 @@ def test_dilatancy_angle_sign_and_friction():
 def _dilatancy(u, stress, gamma, phi, modulus=1e6, dt=1e-3, big_k=4.0):
     a = _kernel_args(big_k=big_k)
     n = len(u)
-    return rh.dilatancy_pore_pressure(np.asarray(u, float), np.asarray(stress, float), np.asarray(gamma, float),
+    return rg.dilatancy_pore_pressure(np.asarray(u, float), np.asarray(stress, float), np.asarray(gamma, float),
                                       np.asarray(phi, float), np.zeros(n, np.int32), np.zeros(n, np.int8),
                                       np.array([True]), a["big_k"], np.array([modulus]), a["phi_c"], a["inertial"],
                                       a["d"], a["rho_s"], a["eta_f"], dt)
@@ -96,7 +97,7 @@ def test_the_pore_pressure_source_is_solved_backward_euler():
 
 def test_volume_fraction_follows_the_dilation_rate():
     phi = np.array([0.6, 0.6])
-    out = rh.dilate(phi, np.array([2.0, 2.0]), np.array([0.1, -0.1]), np.zeros(2, np.int32), np.zeros(2, np.int8),
+    out = rg.dilate(phi, np.array([2.0, 2.0]), np.array([0.1, -0.1]), np.zeros(2, np.int32), np.zeros(2, np.int8),
                     np.array([GRANULAR]), 0.01)
     np.testing.assert_allclose(out, 0.6 * np.exp(-0.01 * 2.0 * np.array([0.1, -0.1])), rtol=1e-14)
 
@@ -212,14 +213,14 @@ def test_the_overburden_effective_pressure_is_the_buoyant_weight_above(wet):
     sand = (p.material == 0) & (p.kind == 0)
     rho = case.materials[0].density - (1000.0 if wet else 0.0)
     expected = rho * 9.81 * (0.15 - p.position[:, 1])
-    got = rh.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
+    got = rate.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
                                                                      pressure)
     np.testing.assert_allclose(got[sand], expected[sand], rtol=1e-12)
     assert np.all(got[~sand] == 0.0)
-    first = rh.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
+    first = rate.Rheology(case, c.re_n, c.n0, c.re_lap).granular_stress(p.position, p.kind, p.material, start, index,
                                                                        None)  # the first step: no pressure yet
     np.testing.assert_allclose(first[sand], expected[sand], rtol=1e-12)
-    default = rh.Rheology(cases["pressure"], c.re_n, c.n0, c.re_lap).granular_stress(
+    default = rate.Rheology(cases["pressure"], c.re_n, c.n0, c.re_lap).granular_stress(
         p.position, p.kind, p.material, start, index, pressure)
     assert np.abs(default[sand] - expected[sand]).max() > 100.0  # the default follows the pressure field
 

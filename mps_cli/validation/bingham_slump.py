@@ -29,7 +29,7 @@ STOPPED_SPEED = 0.02  # m/s: the collapse peaks at 0.6 m/s, sqrt(g H0) = 1.7 m/s
 #                       noise of MPS (docs/validation/bingham-slump.md)
 MIN_BINS = 6  # bins in the middle of the deposit: fewer and the comparison says little
 # variant -> (overrides, largest front motion in the last second in l0). The filtered shear rate
-# (solver.shear_rate_filter, rheology.py) stops the deposit to within 0.2 l0 (measured 0.8 mm; unfiltered 6.8 mm).
+# (solver.shear_rate_filter, rheology/kinematics.py) stops the deposit to within 0.2 l0 (measured 0.8 mm; unfiltered 6.8 mm).
 VARIANTS = {"instantaneous": ((), 1.0), "filtered": (("solver.shear_rate_filter=0.25",), 0.2)}
 TIER_VARIANTS = {"quick": ("instantaneous",), "full": ("instantaneous", "filtered")}
 

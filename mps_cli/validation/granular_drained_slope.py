@@ -22,7 +22,7 @@ mps_cli/validation/elastoplastic_drained_slope.py), per snapshot:
   mobilised friction T / N on slope-parallel planes, q / (mu_s p') (1: at the static yield), and the steepest slope
   such a state can hold at the yield (:func:`yield_slope`). Medians over those grains. For an elasto-plastic
   material the deviatoric stress is the snapshot's own ``deviatoric_stress`` and mu_s is sin(phi), its Mohr-Coulomb
-  yield sqrt(J2) <= sin(phi) p' (mps_cli/elastoplastic.py).
+  yield sqrt(J2) <= sin(phi) p' (mps_cli/rheology/elastoplastic.py).
 
 ``slope_table(RUN_DIR, pressure=True, stress=True)`` prints these as the docs' tables. The quick tier runs the case
 at l0 = 2 cm to 1.2 s: the band under the forming face is at the yield (a failing face is at limiting equilibrium).
@@ -134,7 +134,7 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float], 
     the material's initial height."""
     import h5py
 
-    from mps_cli import rheology as rheo
+    from mps_cli.rheology import kinematics
     from mps_cli.case import load_case
     from mps_cli.neighbors import neighbor_list
     from mps_cli.postprocess.deposit import surface_profile
@@ -163,7 +163,7 @@ def stress_state(run_dir: Path, material: str | None, slopes: dict[int, float], 
             else:
                 vel = snap["filtered_velocity"][()] if "filtered_velocity" in snap else snap["velocity"][()]
                 start, index = neighbor_list(pos, c.re_lap)
-                grad = rheo.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, rheo.CORRECTION_MIN_EIGEN)
+                grad = kinematics.velocity_gradient(pos, vel, kind, start, index, c.re_n, c.n0, kinematics.CORRECTION_MIN_EIGEN)
                 d = 0.5 * (grad + np.transpose(grad, (0, 2, 1)))
                 tau = 2.0 * mat.density * snap["effective_viscosity"][()][:, None, None] * d  # Pa
             pe = snap["effective_pressure"][()]
