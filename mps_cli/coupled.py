@@ -48,7 +48,7 @@ What: one backward-Euler step for the new velocity u (the viscous solve's unknow
 * after the move, the stepper's collision step (still water's particle speeds grow to 0.8 m/s in 0.13 s without).
 
 The study that chose this form, against three other stabilisations, the full density term, the adjoint
-divergence and a half-spacing surface pressure, is ``scripts/coupled_layer.py`` (docs/limitations.md).
+divergence and a half-spacing surface pressure, is the study script ``git show 5fe1fc7:scripts/coupled_layer.py`` (docs/limitations.md).
 
 The system is square, not symmetric, and indefinite; it is solved by a sparse LU factorisation (SuperLU): a
 version for cases of up to some 10^4 particles (about 0.2 s per step at 2,900 particles on the 2-core VM).
@@ -67,7 +67,7 @@ from .operators import DUMMY, FLUID
 
 # smallest eigenvalue kept in the corrective matrix: the free surface's one-sided neighbourhoods have about half
 # of a full lattice's second moment across the surface; 0.2 bounds the inverse of a near-empty one (the value of
-# scripts/coupled_layer.py --correct-surface)
+# the study script coupled_layer.py --correct-surface, docs/limitations.md)
 SURFACE_MIN_EIGEN = 0.2
 
 
