@@ -7,7 +7,7 @@ the grains' mean speed over 1 s below 0.1 mm/s, mps_cli/postprocess/stress.STOPP
 
 Quick tier: a = 0.5 at L0 = 40 l0 (l0 = 5 mm) to 2.5 s, the docs' run. Full tier: the same run with the stop
 check, and a = 2 to 3 s. Not met today (docs/validation/elastoplastic.md): the a = 0.5 deposit does not stop dead
-(p99 1.34 mm/s at 2.5 s), and the a = 2 run-out is 2.52 a, past the band's 2.3 a.
+(p99 1.31 mm/s at 2.5 s), and the a = 2 run-out is 2.47 a, past the band's 2.3 a.
 """
 
 from __future__ import annotations
@@ -27,8 +27,7 @@ ASPECTS = {"quick": (0.5,), "full": (0.5, 2.0)}
           source="Lube et al. 2005; Lajeunesse et al. 2005; Lagree et al. 2011 (mps_cli/data/granular_collapse.md)",
           tolerance="r in 1.2-2.3 a; H_inf = H0 within l0 (a = 0.5); slope <= phi + 2 deg; "
                     "full: stopped dead (0.1 mm/s) within 2.5-5 sqrt(H0/g)",
-          # full: estimated; a = 2 (3,200 grains) to 3 s, against the mu(I) run's 4 min 50 s to 2.5 s on 2 threads
-          minutes={"quick": 1.2, "full": 12.0},
+          minutes={"quick": 1.2, "full": 6.7},  # both measured, one thread
           docs="docs/validation/elastoplastic.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.stress import STOPPED_DEAD
