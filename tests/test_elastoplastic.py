@@ -119,7 +119,7 @@ def test_stress_divergence_of_a_linear_field(at_rest_coarse):
     s[:, 0, 0] = 300.0 * x + 500.0 * z
     s[:, 1, 1] = -s[:, 0, 0]
     s[:, 0, 1] = s[:, 1, 0] = 200.0 * z - 100.0 * x
-    a = st.elastoplastic.acceleration(p.position, s, np.ones(p.n), p.kind, p.material, np.zeros(p.n, bool), ns, ni)
+    a = st.stress.elastoplastic.acceleration(p.position, s, np.ones(p.n), p.kind, p.material, np.zeros(p.n, bool), ns, ni)
     sand = (p.material == 0) & (p.kind == FLUID)
     inner = sand & (x > 0.05) & (x < 0.35) & (z > 0.05) & (z < 0.15)  # no wall within re = 2.1 l0
     expect = np.array([300.0 + 200.0, -100.0 - 500.0]) / 1600.0  # (ds_xx/dx + ds_xz/dz, ds_zx/dx + ds_zz/dz) / rho
