@@ -12,22 +12,9 @@ from mps_cli.run import run_case
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 
-# the dam-break validation run (test_validation) whose front `mps postprocess` must report (test_postprocess)
+# the dam-break run whose front `mps postprocess` must report (test_postprocess; the benchmark is mps validate dambreak)
 DAMBREAK_VALIDATION = ("time.end_time=0.24", "output.vtu=false")
 _RUNS: dict = {}
-
-
-def load_script(name: str):
-    """The module scripts/<name>.py (the validation scripts are not a package), loaded once."""
-    import importlib.util
-    import sys
-
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod  # dataclasses look their module up
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
 
 
 def cached_run(tmp_path_factory, case_file, overrides=()) -> Path:
