@@ -140,19 +140,25 @@ def render() -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
+def generated_page_main(render, module: str, argv: list[str] | None = None) -> int:
+    """The command line of a generated docs page: write ``render()`` to stdout, or with ``--check PAGE`` exit 1 if
+    PAGE differs from it; `module` names the regenerating command (python -m MODULE)."""
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--check"] and len(argv) == 2:
         page = Path(argv[1])
         if not page.is_file() or page.read_text() != render():
-            print(f"{page}: out of date; regenerate with: python -m mps_cli.casedoc > {page}", file=sys.stderr)
+            print(f"{page}: out of date; regenerate with: python -m {module} > {page}", file=sys.stderr)
             return 1
         return 0
     if argv:
-        print("usage: python -m mps_cli.casedoc [--check PAGE]", file=sys.stderr)
+        print(f"usage: python -m {module} [--check PAGE]", file=sys.stderr)
         return 2
     sys.stdout.write(render())
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return generated_page_main(render, "mps_cli.casedoc", argv)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ from .registry import Check, register
 
 CASE = "elastoplastic_collapse.toml"
 END_TIME = {0.5: 2.5, 2.0: 3.0}  # s, the docs' runs
-ASPECTS = {"quick": (0.5,), "full": (0.5, 2.0)}
 
 
 @register("elastoplastic_collapse",
@@ -32,12 +31,6 @@ ASPECTS = {"quick": (0.5,), "full": (0.5, 2.0)}
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.postprocess.stress import STOPPED_DEAD
 
-    runs = []
-    for a in ASPECTS[tier]:
-        m = gc.measure(a, end_time=END_TIME[a], case_file=CASE, stop_speed=STOPPED_DEAD)
-        gc.save_series(m, out / f"a{a:g}.csv")
-        runs.append(m)
-    (out / "collapse.md").write_text(gc.table(runs))
-    gc.plot(runs, out / "elastoplastic_collapse.png", "dry collapse, elasto-plastic beads (phi = 20.9 deg), l0 = 5 mm")
-    return [c for m in runs for c in gc.checks(m, stop=tier == "full",
-                                                  stop_name="stopped dead (0.1 mm/s) / sqrt(H0/g)")]
+    return gc.run_collapses(tier, out, END_TIME, out / "elastoplastic_collapse.png",
+                            "dry collapse, elasto-plastic beads (phi = 20.9 deg), l0 = 5 mm", case_file=CASE,
+                            stop_speed=STOPPED_DEAD, stop_name="stopped dead (0.1 mm/s) / sqrt(H0/g)")

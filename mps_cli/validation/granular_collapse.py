@@ -188,11 +188,18 @@ def plot(runs: list[dict], path: Path, title: str) -> None:
           minutes={"quick": 0.6, "full": 6.7},  # both measured, one thread
           docs="docs/validation/granular-collapse.md")
 def run(tier: str, out: Path) -> list[Check]:
+    return run_collapses(tier, out, END_TIME, out / "granular_collapse.png", "dry glass-bead collapse, mu(I), l0 = 5 mm")
+
+
+def run_collapses(tier: str, out: Path, end_time: dict, figure: Path, title: str, case_file: str | Path = CASE,
+                  stop_speed: float | None = None, stop_name: str = "stop (1 mm/s) / sqrt(H0/g)") -> list[Check]:
+    """The collapses of `tier` (ASPECTS) of `case_file`, each to end_time[a]: their series (a<a>.csv), table
+    (collapse.md) and `figure`, and their checks (the stop time with the full tier, by `stop_speed`, m/s)."""
     runs = []
     for a in ASPECTS[tier]:
-        m = measure(a, end_time=END_TIME[a])
+        m = measure(a, end_time=end_time[a], case_file=case_file, stop_speed=stop_speed)
         save_series(m, out / f"a{a:g}.csv")
         runs.append(m)
     (out / "collapse.md").write_text(table(runs))
-    plot(runs, out / "granular_collapse.png", "dry glass-bead collapse, mu(I), l0 = 5 mm")
-    return [c for m in runs for c in checks(m, stop=tier == "full")]
+    plot(runs, figure, title)
+    return [c for m in runs for c in checks(m, stop=tier == "full", stop_name=stop_name)]

@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from .registry import ROOT, benchmarks
+from .registry import ROOT, TABLE_HEAD, Result, benchmarks
 
 RECORD = ROOT / "docs" / "figures" / "validate_quick.json"
 
@@ -55,34 +55,17 @@ def render(record: Path = RECORD) -> str:
         out.append(f"## The last quick-tier run\n\n`mps validate --all --tier quick` of {rec.get('date', '?')[:10]}: "
                    f"{n_ok} of {len(rows)} benchmarks passed in {rec.get('wall_seconds', 0) / 60:.1f} min "
                    "(2-core machine).\n")
-        out.append("| benchmark | quantity | measured | reference | tolerance | result |")
-        out.append("|---|---|---|---|---|---|")
-        for r in rows:
-            if r.get("error"):
-                out.append(f"| `{r['name']}` | (did not finish) | | | | **FAIL**: {_cell(r['error'])} |")
-            for c in r.get("checks", []):
-                ref = c.get("reference")
-                ref = "" if ref is None else ref if isinstance(ref, str) else f"{ref:.4g}"
-                unit = f" {c['unit']}" if c.get("unit") else ""
-                out.append(f"| `{r['name']}` | {_cell(c['quantity'])} | {c['measured']:.4g}{unit} | {_cell(ref)} | "
-                           f"{_cell(c['tolerance'])} | {'pass' if c['passed'] else '**FAIL**'} |")
+        out.append(TABLE_HEAD)
+        for r in rows:  # the rows `mps validate` printed (registry.Check.row)
+            out.extend(Result.from_json(r).rows())
         out.append("")
     return "\n".join(out).rstrip() + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["--check"] and len(argv) == 2:
-        page = Path(argv[1])
-        if not page.is_file() or page.read_text() != render():
-            print(f"{page}: out of date; regenerate with: python -m mps_cli.validation.page > {page}", file=sys.stderr)
-            return 1
-        return 0
-    if argv:
-        print("usage: python -m mps_cli.validation.page [--check PAGE]", file=sys.stderr)
-        return 2
-    sys.stdout.write(render())
-    return 0
+    from mps_cli.casedoc import generated_page_main
+
+    return generated_page_main(render, "mps_cli.validation.page", argv)
 
 
 if __name__ == "__main__":
