@@ -359,11 +359,12 @@ def _amg_pcg(f_ptr, f_idx, f_val, b, x0, tol, maxiter, sweeps, n, vo, omega, inv
     a solve of it alone, bit for bit; only the matrix passes are shared.
     """
     m, k = b.shape
-    for i in range(m):  # the fine-level smoother uses the current diagonal
+    for i in range(m):  # the fine-level smoother uses the current diagonal (the PPE rows store it first)
         dd = 0.0
         for q in range(f_ptr[i], f_ptr[i + 1]):
             if f_idx[q] == i:
                 dd = f_val[q]
+                break
         inv_d[i] = 1.0 / dd if dd != 0.0 else 0.0
     total = vo[-1]
     bv = np.zeros((total, k))

@@ -163,14 +163,21 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
 
 
 @njit(cache=True, parallel=PRANGE)
-def divergence(pos, vel, kind, start, index, re, n0):
-    """<div u>_i = (d/n0) sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (1/s), fluid and wall particles."""
+def density_and_divergence(pos, vel, kind, start, index, re, n0):
+    """(n_i, neighbour count, <div u>_i) in one neighbour loop: the number density of :func:`number_density`
+    (every particle) and <div u>_i = (d/n0) sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (1/s; fluid and wall
+    particles, 0 for dummies), the two quantities of the mixed source term (pressure.py) at x*.
+
+    The same sums, term by term, as the two loops taken apart, so the figures are theirs bit for bit.
+    """
     n, dim = pos.shape
-    out = np.zeros(n)
+    nd = np.zeros(n)
+    count = np.zeros(n, dtype=np.int32)
+    div = np.zeros(n)
     for i in prange(n):
-        if kind[i] == DUMMY:
-            continue
         s = 0.0
+        c = 0
+        sd = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
             r2 = 0.0
@@ -180,31 +187,17 @@ def divergence(pos, vel, kind, start, index, re, n0):
                 r2 += dx * dx
                 dot += (vel[j, d] - vel[i, d]) * dx
             r = math.sqrt(r2)
-            if r >= re or r2 == 0.0:
-                continue
-            s += dot / r2 * weight(r, re)
-        out[i] = dim / n0 * s
-    return out
-
-
-@njit(cache=True)  # serial: a cheap kernel; parallel=True would add ~0.5 s of compilation (docs/performance.md)
-def local_minimum(pos, pressure, kind, start, index, re):
-    """P^_i: the minimum pressure (Pa) of i and its non-dummy neighbours within re."""
-    n = pos.shape[0]
-    out = pressure.copy()
-    for i in prange(n):
-        if kind[i] == DUMMY:
-            continue
-        pmin = pressure[i]
-        for q in range(start[i], start[i + 1]):
-            j = index[q]
-            if kind[j] == DUMMY:
-                continue
-            r2 = distance2(pos, i, j)
-            if r2 < re * re and pressure[j] < pmin:
-                pmin = pressure[j]
-        out[i] = pmin
-    return out
+            w = weight(r, re)
+            s += w
+            if w > 1e-9:  # neighbours at r = re (w = 0) are not counted, whatever the round-off
+                c += 1
+            if r < re and r2 != 0.0:
+                sd += dot / r2 * w
+        nd[i] = s
+        count[i] = c
+        if kind[i] != DUMMY:
+            div[i] = dim / n0 * sd
+    return nd, count, div
 
 
 @njit(cache=True, inline="always")
@@ -281,7 +274,7 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     """a_i = -(1/rho) <grad P>_i (m/s^2) for fluid particles.
 
     <grad P>_i = (d/n0) sum_j (P_j - P^_i) r_ij w_ij / |r_ij|^2 with P^_i the
-    minimum pressure of i and its neighbours (Koshizuka & Oka 1996, eq. 11 with
+    minimum pressure of i and its non-dummy neighbours within re (Koshizuka & Oka 1996, eq. 11 with
     the usual repulsive-force modification; the reference paper's eq. 1).
     Dummy particles carry no pressure and are skipped. With `pairwise`, 1/rho is
     2/(rho_i + rho_j) inside the sum (the same factor as in the pressure
@@ -300,11 +293,14 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
     """
     n, dim = pos.shape
     out = np.zeros((n, dim))
-    p_hat = local_minimum(pos, pressure, kind, start, index, re)
     for i in prange(n):
         if kind[i] != FLUID:
             continue
-        pmin = p_hat[i]
+        pmin = pressure[i]  # P^_i: the minimum of i and its non-dummy neighbours within re (the row is in cache)
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != DUMMY and pressure[j] < pmin and distance2(pos, i, j) < re * re:
+                pmin = pressure[j]
         g0 = g1 = g2 = 0.0
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         for q in range(start[i], start[i + 1]):

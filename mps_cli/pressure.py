@@ -75,27 +75,17 @@ def source_term(kind, n_star, div_u, n0, dt, gamma, mixed):
 
 
 @njit(cache=True, parallel=PRANGE)
-def _count_row(pos, kind, dirichlet, start, index, re, n_rows, nnz):
+def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pairwise, n_rows, cols, vals, length):
+    """Row i of the matrix into cols/vals from offset start[i] - start[0] + i (its neighbour-list entries and the
+    diagonal always fit there): the diagonal first, then one entry per non-Dirichlet neighbour row within re;
+    its entry count in length[i + 1]."""
     for i in prange(n_rows):
-        c = 1
-        if not dirichlet[i]:
-            for q in range(start[i], start[i + 1]):
-                j = index[q]
-                if j >= n_rows or dirichlet[j]:
-                    continue
-                r2 = distance2(pos, i, j)
-                if r2 < re * re:
-                    c += 1
-        nnz[i + 1] = c
-
-
-@njit(cache=True, parallel=PRANGE)
-def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pairwise, n_rows, indptr, cols, vals):
-    for i in prange(n_rows):
-        k = indptr[i]
+        k0 = start[i] - start[0] + i
+        k = k0
         cols[k] = i
         if dirichlet[i]:
             vals[k] = 1.0
+            length[i + 1] = 1
             continue
         diag = diag_extra if pairwise else diag_extra * rho[i]
         k += 1
@@ -115,23 +105,40 @@ def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pa
                 cols[k] = j
                 vals[k] = -c
                 k += 1
-        vals[indptr[i]] = diag
+        vals[k0] = diag
+        length[i + 1] = k - k0
+
+
+@njit(cache=True, parallel=PRANGE)
+def _compact_rows(start, n_rows, indptr, cols_in, vals_in, cols, vals):
+    """The rows written by :func:`_fill_rows` packed into CSR arrays with row pointers `indptr`."""
+    for i in prange(n_rows):
+        src = start[i] - start[0] + i
+        dst = indptr[i]
+        for k in range(indptr[i + 1] - dst):
+            cols[dst + k] = cols_in[src + k]
+            vals[dst + k] = vals_in[src + k]
 
 
 def assemble(pos, kind, rho, dirichlet, start, index, re, n0, lam, alpha, dt, pairwise, n_rows):
-    """PPE matrix (scipy CSR, n_rows x n_rows) assembled straight into CSR arrays.
+    """PPE matrix (scipy CSR, n_rows x n_rows) assembled straight into CSR arrays, in one pass over the
+    neighbour lists (each row into the room its list gives it, then packed).
 
     Dummy particles (index >= n_rows) are excluded: they carry no pressure.
     """
+    room = int(start[n_rows] - start[0]) + n_rows
+    cols_in = np.empty(room, dtype=np.int32)
+    vals_in = np.empty(room)
     indptr = np.zeros(n_rows + 1, dtype=np.int64)
-    _count_row(pos, kind, dirichlet, start, index, re, n_rows, indptr)
+    dim = pos.shape[1]
+    coef = 2.0 * dim / (n0 * lam)
+    _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, alpha / (dt * dt), pairwise, n_rows, cols_in, vals_in,
+               indptr)
     np.cumsum(indptr, out=indptr)
     nnz = int(indptr[-1])
     cols = np.empty(nnz, dtype=np.int32)
     vals = np.empty(nnz)
-    dim = pos.shape[1]
-    coef = 2.0 * dim / (n0 * lam)
-    _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, alpha / (dt * dt), pairwise, n_rows, indptr, cols, vals)
+    _compact_rows(start, n_rows, indptr, cols_in, vals_in, cols, vals)
     return sp.csr_matrix((vals, cols, indptr), shape=(n_rows, n_rows))
 
 

@@ -308,9 +308,12 @@ class Stepper:
         t = self._tick("collision", t)
 
         # 5-6. number density and free surface at x*
-        n_star, count = op.number_density(x_star, near_s, near_i, c.re_n)
+        if self.mixed:  # n* and <div u*> in one neighbour loop
+            n_star, count, div_u = op.density_and_divergence(x_star, u_star, p.kind, near_s, near_i, c.re_n, c.n0)
+        else:
+            n_star, count = op.number_density(x_star, near_s, near_i, c.re_n)
+            div_u = n_star
         surface = ppe.free_surface(p.kind, n_star, count, c.n0, s.free_surface_threshold, c.count0, s.neighbor_count_threshold)
-        div_u = op.divergence(x_star, u_star, p.kind, near_s, near_i, c.re_n, c.n0) if self.mixed else n_star
         b = ppe.source_term(p.kind, n_star, div_u, c.n0, dt, s.relaxation, self.mixed)
         t = self._tick("density", t)
 
