@@ -473,9 +473,13 @@ class AMGCG(LinearSolver):
     level always uses the current matrix, the coarse levels the last setup, so
     the preconditioner slowly goes stale and the iteration count creeps up.
     It is rebuilt by an amortised rule: once the iterations beyond those of
-    the first solve after the setup add up to the cost of a setup (the "ski
+    the second solve after the setup add up to the cost of a setup (the "ski
     rental" rule, within a factor 2 of the best schedule), or when the matrix
-    size changes. The cost of a setup is counted in iterations, a fixed
+    size changes. The first solve is of the very matrix the hierarchy was
+    built from and is no measure of the rest: in the hamada1998 flow at
+    l0 = 0.005 m it takes 7 iterations and the next step's already 11-12 (a
+    fresh set-up would give 8), so a base taken from it rebuilt every 25-40
+    steps for nothing (docs/performance.md, "The solvers' hierarchy"). The cost of a setup is counted in iterations, a fixed
     figure measured once (``setup_cost_iterations``), not timed at run time,
     so that the schedule, and with it the run, is reproducible.
     """
@@ -485,6 +489,7 @@ class AMGCG(LinearSolver):
     # one setup costs about this many preconditioned iterations: 35 ms against 0.3-0.37 ms per iteration at
     # hamada1998, l0 = 0.01 m (7.9k unknowns; docs/performance.md, "The solvers' hierarchy")
     setup_cost_iterations = 100
+    base_call = 1  # the base iterations are those of this call after a set-up (0: the set-up's own matrix)
     # Strength of connection (pyamg's "symmetric" measure): a_ij counts for aggregation when
     # |a_ij| >= theta sqrt(a_ii a_jj). pyamg's default, theta = 0, takes every neighbour of the 29-point MPS
     # Laplacian (re = 3.1 l0) as strong: aggregates of about 36 particles, a 2-level hierarchy (7.9k -> 220
@@ -553,6 +558,7 @@ class AMGCG(LinearSolver):
         self._shape = A.shape
         self._base_iterations = None
         self._excess_iterations = 0
+        self._calls = 0
         self.setups += 1
 
     def solve(self, A, b, x0):
@@ -564,6 +570,9 @@ class AMGCG(LinearSolver):
             self._build(A)
         x, its, res = _amg_pcg(*unsigned_csr(A), np.ascontiguousarray(B), np.ascontiguousarray(X0), self.tolerance,
                                self.max_iterations, self.sweeps, *self._h)
+        self._calls += 1
+        if self._calls <= self.base_call:  # the solves of the matrix the hierarchy was built from count for nothing
+            return x, its, res
         for it in its:  # the rebuild rule counts each column as a solve of its own (the class docstring)
             it = int(it)
             if self._base_iterations is None:

@@ -14,6 +14,7 @@ Dam-break set-ups of growing size (a water column 0.25 m x 0.5 m in a tank
     python scripts/bench.py --cold-cache          # empty numba cache: measures true compile time
     python scripts/bench.py --liquefied 1e-10 1e-8 1e-6   # the implicit viscous path at these viscous tolerances
     python scripts/bench.py --case-scaling hamada1998 hamada1998_liquefied   # cost against size, 8k-128k particles
+    python scripts/bench.py --bandwidth           # memory bandwidth, and the pressure SpMV against it
 
 Every set-up runs in its own process, so peak memory (RSS high-water mark)
 is per set-up. Reported per set-up:
@@ -44,6 +45,12 @@ tolerance (m/s); then the viscous system of one more step solved 20 times
 with one AMG hierarchy, both velocity components together
 (``solve_columns``) against one after the other: ms per solve, and whether
 the two agree bit for bit.
+
+``--bandwidth``: the machine's memory bandwidth (a STREAM triad on the numba
+threads, out of main memory and out of the last-level cache) and, against it,
+the sparse passes of the pressure solve: the SpMV of hamada1998's pressure
+matrix at l0 = 0.005 m in the flow (200 steps from the start), its bytes and
+GB/s, and the AMG-CG iteration's time in SpMVs of that matrix.
 
 ``--case-scaling CASE ...``: cost against size of a case file of cases/ (the
 two-material hamada1998, the implicit-viscosity hamada1998_liquefied, the
@@ -397,6 +404,91 @@ def _print(res: dict):
           f"warm-up {res['warmup_seconds']:.1f} s ({res['warmup_cpu_seconds']:.1f} s CPU)")
 
 
+def run_bandwidth(l0: float = 0.005) -> dict:
+    """--bandwidth, in this process: the machine's memory bandwidth (a STREAM triad a = b + s c on the numba
+    threads, 24 bytes per element; 1.2 GB of arrays for main memory, 6 MB for the last-level cache) and the
+    pressure matrix of hamada1998 at spacing `l0` in a flow (after 200 steps of the case from its start): the SpMV's
+    time and bytes (12 per non-zero, 8 per row pointer, a read of x and a write of y per row) and the AMG solve's
+    time per iteration, so that the solve's distance to the bandwidth limit is a number (docs/performance.md)."""
+    import numpy as np
+    from numba import njit, prange
+
+    from mps_cli.case import load_case
+    from mps_cli.linsolve import _csr_axpy, unsigned_csr
+    from mps_cli.particles import build_particles
+    from mps_cli.simulation import Simulation
+
+    @njit(parallel=True)
+    def triad(a, b, c, s):
+        for i in prange(a.shape[0]):
+            a[i] = b[i] + s * c[i]
+
+    def best(f, repeats):
+        f()
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            f()
+            ts.append(time.perf_counter() - t0)
+        return min(ts)
+
+    import numba
+
+    out = {"case": "bandwidth", "threads": numba.get_num_threads()}
+    for label, n, reps in (("dram", 50_000_000, 5), ("cache", 250_000, 400)):
+        a, b, c = np.zeros(n), np.random.rand(n), np.random.rand(n)
+        sec = best(lambda: triad(a, b, c, 3.0), reps)
+        out[f"triad_{label}_gb_s"] = 24 * n / sec / 1e9
+        del a, b, c
+    case = load_case(ROOT / "cases" / "hamada1998.toml", [f"particles.spacing={l0!r}"])
+    p = build_particles(case)
+    sim = Simulation(case, p)
+    seen = {}
+    solve = sim.stepper.solver.solve
+
+    def grab(A, b, x0):
+        seen["system"] = (A, b, x0)
+        return solve(A, b, x0)
+
+    sim.stepper.solver.solve = grab
+    t = 0.0
+    for _ in range(200):
+        dt = sim.stable_dt(sim.speed)
+        sim.speed = sim.stepper.step(p, dt, t, t + dt).max_speed
+        t += dt
+    A, b, x0 = seen["system"]
+    ptr, idx, val = unsigned_csr(A)
+    m = A.shape[0]
+    x, zero, y = np.random.rand(m, 1), np.zeros((m, 1)), np.empty((m, 1))
+    sec = best(lambda: _csr_axpy(ptr, idx, val, 1.0, x, zero, y), 200)
+    nbytes = 12 * A.nnz + 8 * (m + 1) + 8 * 3 * m
+    solver = sim.stepper.solver
+    solver.setup_cost_iterations = 10**9  # one hierarchy for the timed solves
+    keep = solver.max_iterations
+    per_iteration = []
+    for its in (2, 10):
+        solver.max_iterations = its
+        solver.tolerance, tol = 0.0, solver.tolerance
+        per_iteration.append(best(lambda: solver.solve(A, b, x0), 20))
+        solver.tolerance = tol
+    solver.max_iterations = keep
+    it_sec = (per_iteration[1] - per_iteration[0]) / 8
+    out.update(particles=int(p.n), spacing=l0, rows=int(m), nonzeros=int(A.nnz), spmv_ms=1e3 * sec,
+               spmv_mb=nbytes / 1e6, spmv_gb_s=nbytes / sec / 1e9, amg_ms_per_iteration=1e3 * it_sec,
+               amg_iteration_in_spmvs=it_sec / sec)
+    return out
+
+
+def _print_bandwidth(r: dict) -> None:
+    print(f"memory bandwidth (STREAM triad, {r.get('threads', '?')} threads): main memory {r['triad_dram_gb_s']:.1f} GB/s, "
+          f"cache-resident (6 MB) {r['triad_cache_gb_s']:.1f} GB/s")
+    print(f"hamada1998 pressure matrix at l0 = {r['spacing']} m after 200 steps ({r['particles']} particles): "
+          f"{r['rows']} rows, {r['nonzeros']} non-zeros ({r['spmv_mb']:.1f} MB per SpMV)")
+    print(f"  SpMV {r['spmv_ms']:.3f} ms = {r['spmv_gb_s']:.1f} GB/s "
+          f"({r['spmv_gb_s'] / r['triad_dram_gb_s']:.2f} x main memory, {r['spmv_gb_s'] / r['triad_cache_gb_s']:.2f} x cache)")
+    print(f"  AMG-CG iteration {r['amg_ms_per_iteration']:.3f} ms = {r['amg_iteration_in_spmvs']:.1f} SpMVs of the fine matrix")
+
+
 def _print_scaling(r0: dict, r1: dict, label: str = "") -> None:
     """The exponent k of time per step ~ N^k between two set-ups."""
     import math
@@ -438,6 +530,8 @@ def main(argv=None):
                     help="AMG strength threshold (linsolve.AMGCG.strength_theta) of the in-process set-ups")
     ap.add_argument("--amg-setup-cost", type=int, default=None,
                     help="AMG setup cost in iterations (linsolve.AMGCG.setup_cost_iterations) of the in-process set-ups")
+    ap.add_argument("--bandwidth", action="store_true",
+                    help="only the memory bandwidth probe and the pressure matrix's SpMV against it (module docstring)")
     ap.add_argument("--one", type=float, default=None, help=argparse.SUPPRESS)  # child process: one l0
     ap.add_argument("--one-case", nargs=2, default=None, help=argparse.SUPPRESS)  # child: one case, one l0
     ap.add_argument("--one-liquefied", type=float, default=None, help=argparse.SUPPRESS)  # child: one tolerance
@@ -461,6 +555,10 @@ def main(argv=None):
         amg_options(a.amg_theta, a.amg_setup_cost)
     amg = [f for flag, v in (("--amg-theta", a.amg_theta), ("--amg-setup-cost", a.amg_setup_cost)) if v is not None
            for f in (flag, repr(v))]  # passed on to the child processes
+    if a.bandwidth:
+        res = run_bandwidth()
+        print(json.dumps(res, indent=2)) if a.json else _print_bandwidth(res)
+        return 0
     if a.one_case is not None:
         print(json.dumps(run_case_size(a.one_case[0], float(a.one_case[1]), a.steps, a.warmup, a.sim_time)))
         return 0

@@ -155,3 +155,24 @@ def test_corrected_gradient_of_linear_field_is_exact_on_disordered_particles(dim
     inner = interior(pos, re + 0.2 * l0)
     assert np.abs(raw[inner] - grad).max() > 1e-2  # the standard gradient is off on disordered particles
     assert np.allclose(corrected[inner], grad, atol=1e-9)  # round-off only
+
+
+def test_density_and_divergence_matches_number_density_and_is_exact_for_a_linear_field():
+    """The fused kernel of the mixed source: its n and count are number_density's bit for bit, and its MPS divergence
+    of u = G r is trace(G) on a full lattice (the sum (d/n0) sum_j w_ij x_ij^2 / r_ij^2 is 1 by the lattice's
+    symmetry; Koshizuka & Oka 1996's operators); dummies get 0."""
+    l0 = 0.01
+    pos = lattice(25, 25, l0)
+    re = 2.1 * l0
+    n0, _, _ = op.lattice_constants(re, l0, 2)
+    G = np.array([[1.5, 0.3], [-0.7, -0.4]])
+    vel = pos @ G.T
+    kind = np.zeros(len(pos), dtype=np.int8)
+    kind[:5] = op.DUMMY
+    start, index = neighbor_list(pos, re)
+    n, count, div = op.density_and_divergence(pos, vel, kind, start, index, re, n0)
+    n_ref, count_ref = op.number_density(pos, start, index, re)
+    assert np.array_equal(n, n_ref) and np.array_equal(count, count_ref)
+    inner = interior(pos, re)
+    assert np.allclose(div[inner], np.trace(G), atol=1e-9)  # round-off only
+    assert np.all(div[:5] == 0.0)
