@@ -176,3 +176,45 @@ def test_density_and_divergence_matches_number_density_and_is_exact_for_a_linear
     inner = interior(pos, re)
     assert np.allclose(div[inner], np.trace(G), atol=1e-9)  # round-off only
     assert np.all(div[:5] == 0.0)
+
+
+@pytest.mark.parametrize("pairwise", [True, False])
+def test_pressure_matrix_matches_a_brute_force_assembly(pairwise):
+    """pressure.assemble (one pass over the lists, rows packed) against the module docstring's equation summed pair
+    by pair in Python: Dirichlet rows the identity and their columns eliminated, dummies left out, the diagonal first
+    in each row; symmetric for the pairwise density."""
+    from mps_cli import pressure as ppe
+
+    l0 = 0.01
+    rng = np.random.default_rng(7)
+    pos = lattice(12, 10, l0) + rng.normal(0.0, 0.1 * l0, (120, 2))
+    n_rows = 110  # the last 10 particles stand for dummies
+    kind = np.zeros(120, dtype=np.int8)
+    kind[n_rows:] = op.DUMMY
+    rho = np.where(rng.random(120) < 0.5, 1000.0, 1900.0)
+    dirichlet = rng.random(n_rows) < 0.2
+    re = 3.1 * l0
+    n0, lam, _ = op.lattice_constants(re, l0, 2)
+    alpha, dt = 1e-9, 1e-3
+    start, index = neighbor_list(pos, re + 0.3 * l0)  # a list with a skin, as the stepper's
+    A = ppe.assemble(pos, kind, rho, dirichlet, start, index, re, n0, lam, alpha, dt, pairwise, n_rows).toarray()
+    ref = np.zeros((n_rows, n_rows))
+    coef = 4.0 / (n0 * lam)
+    for i in range(n_rows):
+        if dirichlet[i]:
+            ref[i, i] = 1.0
+            continue
+        ref[i, i] = alpha / dt**2 * (1.0 if pairwise else rho[i])
+        for j in range(n_rows):
+            r = np.linalg.norm(pos[j] - pos[i])
+            if j == i or r >= re:
+                continue
+            c = coef * (re / r - 1.0) * (2.0 / (rho[i] + rho[j]) if pairwise else 1.0)
+            ref[i, i] += c
+            if not dirichlet[j]:
+                ref[i, j] = -c
+    assert np.allclose(A, ref, rtol=1e-12, atol=0.0)
+    if pairwise:
+        assert np.array_equal(A, A.T)
+    M = ppe.assemble(pos, kind, rho, dirichlet, start, index, re, n0, lam, alpha, dt, pairwise, n_rows)
+    assert all(M.indices[M.indptr[i]] == i for i in range(n_rows))  # the diagonal first (the AMG solve reads it so)
