@@ -146,6 +146,7 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
     for i in prange(n):
         if kind[i] != FLUID:
             continue
+        a0 = a1 = a2 = 0.0  # the sums in registers (the same order, so the same figures as summing into out)
         for q in range(start[i], start[i + 1]):
             j = index[q]
             r2 = distance2(pos, i, j)
@@ -157,8 +158,14 @@ def viscous_acceleration(pos, vel, kind, nu, rho, start, index, re, n0, lam, mod
                 nij = pair_viscosity(nu[i], nu[j], rho[i], rho[j], mode)
             else:
                 nij = nu[i]
-            for d in range(dim):
-                out[i, d] += coef * nij * (vel[j, d] - vel[i, d]) * w
+            a0 += coef * nij * (vel[j, 0] - vel[i, 0]) * w
+            a1 += coef * nij * (vel[j, 1] - vel[i, 1]) * w
+            if dim == 3:
+                a2 += coef * nij * (vel[j, 2] - vel[i, 2]) * w
+        out[i, 0] = a0
+        out[i, 1] = a1
+        if dim == 3:
+            out[i, 2] = a2
     return out
 
 
