@@ -690,6 +690,9 @@ POSTPROCESS_KEYS = {
     "a_window": Key("floats", None, _window, length=2, unit="m", default_doc="[0.0, 0.03]",
                     doc="[d0, d1] behind A of the initial top-row sand particles whose median displacement is the "
                         "displacement at A (the particle nearest A when none lies in it)"),
+    "near_a_window": Key("floats", None, _window, length=2, unit="m", default_doc="[0.03, 0.1]",
+                         doc="[d0, d1] behind A of the initial top-row sand particles whose median displacement is the "
+                             "displacement near A, the figure at A off the sand's top corner"),
     "profile_bin": Key("float", None, positive, unit="m", default_doc="0.02",
                        doc="width of the bins of the surface profile (the slope is fitted to it); at least 2 l0 "
                            "is used"),
@@ -699,7 +702,7 @@ POSTPROCESS_KEYS = {
                           default_doc="[0.4, extent - 0.2], extent = |upstream_end - boundary_a|",
                           doc="[d0, d1] behind A over which the far-field (plateau) displacement is averaged"),
 }
-LATERAL_ONLY = ("upstream_end", "a_window", "profile_bin", "slope_window", "plateau_window")  # only used with postprocess.boundary_a
+LATERAL_ONLY = ("upstream_end", "a_window", "near_a_window", "profile_bin", "slope_window", "plateau_window")  # only used with postprocess.boundary_a
 DEFAULT_REST_WINDOW = 1.0  # s, postprocess.rest_window
 
 # [reference]: published values the post-processing compares with. Closed like every other table (a misspelt key
@@ -998,7 +1001,7 @@ def _postprocess(ctx: _Ctx, raw, names: list[str], tank: Tank, end_time: float, 
         ctx.fail("postprocess.upstream_end", f"{up:g} m is not upstream of boundary_a = {xa:g} m for flow_direction = "
                  f"{fd:+d}; allowed: {side} {xa:g} m")
     extent = abs(up - xa)
-    for k in ("a_window", "slope_window", "plateau_window"):
+    for k in ("a_window", "near_a_window", "slope_window", "plateau_window"):
         if k in pp and pp[k][1] > extent + eps:
             ctx.fail(f"postprocess.{k}", f"{_fmt_vec(pp[k])} m reaches past the upstream end; allowed: within "
                      f"0 .. {extent:g} m behind A (|upstream_end - boundary_a|)")

@@ -311,13 +311,17 @@ def test_summary_states_the_windows_and_definitions(tmp_path):
     """summary.json carries the windows in metres (the case's a_window and profile_bin honoured) and the definition
     of every lateral measure."""
     raw = lateral_raw()
-    raw["postprocess"].update(a_window=[0.0, 0.05], profile_bin=0.04)
+    raw["postprocess"].update(a_window=[0.0, 0.05], near_a_window=[0.05, 0.12], profile_bin=0.04)
     translated_run(tmp_path / "run", 0.02, raw=raw)
     postprocess_run(tmp_path / "run", echo=None, plots=False)
-    cfg = json.loads((tmp_path / "run" / "post" / "summary.json").read_text())["lateral"]["config"]
+    lat = json.loads((tmp_path / "run" / "post" / "summary.json").read_text())["lateral"]
+    cfg = lat["config"]
     assert cfg["a_window_m_behind_a"] == [0.0, 0.05] and cfg["profile_bin_m"] == 0.04
+    assert cfg["near_a_window_m_behind_a"] == [0.05, 0.12]
     assert cfg["slope_window_m_behind_a"] == [0.0, 0.3]
-    assert set(cfg["definitions"]) == {"displacement", "disp_a", "plateau", "profile", "slope"}
+    assert set(cfg["definitions"]) == {"displacement", "disp_a", "disp_near_a", "plateau", "profile", "slope"}
+    assert set(lat["definitions"]) == {"disp_a", "disp_near_a", "plateau", "slope"}
+    assert all(m["disp_near_a"] is not None for m in lat["metrics"])
 
 
 ROOT_DIR = Path(__file__).resolve().parent.parent

@@ -37,7 +37,8 @@ QUANTITIES = {  # name: (paper_mps base, experiment key, unit)
     "plateau": ("displacement_far_field", "displacement_far_field", "m"),
     "slope": ("slope_deg", "residual_slope_deg", "deg"),
 }
-LABELS = {"disp_a": "displacement at A", "plateau": "plateau displacement", "slope": "slope behind A"}
+LABELS = {"disp_a": "displacement at A", "plateau": "plateau displacement", "slope": "slope behind A",
+          "disp_near_a": "displacement near A"}
 
 
 @dataclass(frozen=True)
@@ -49,11 +50,13 @@ class LateralConfig:
     slope_window: tuple[float, float]  # m behind A
     plateau_window: tuple[float, float]  # m behind A
     a_window: tuple[float, float] = sf.A_WINDOW  # m behind A
+    near_a_window: tuple[float, float] = sf.NEAR_A_WINDOW  # m behind A
     profile_bin: float = sf.PROFILE_BIN  # m, requested width of the profile bins (at least 2 l0 is used)
 
     def as_dict(self) -> dict:
         return {"material": self.material, "boundary_a_m": self.x_a, "upstream_end_m": self.upstream_end,
                 "flow_direction": self.flow_direction, "a_window_m_behind_a": list(self.a_window),
+                "near_a_window_m_behind_a": list(self.near_a_window),
                 "slope_window_m_behind_a": list(self.slope_window),
                 "plateau_window_m_behind_a": list(self.plateau_window), "profile_bin_m": self.profile_bin,
                 "definitions": DEFINITIONS}
@@ -65,6 +68,8 @@ DEFINITIONS = {
                     "top row, against their initial distance from the upstream end",
     "disp_a": "median displacement of the top-row particles initially within a_window behind A (the one nearest A "
               "when none is)",
+    "disp_near_a": "median displacement of the top-row particles initially within near_a_window behind A: the figure "
+                   "at A off the sand's top corner, whose few particles the water carries or not",
     "plateau": "mean displacement of the top-row particles initially within plateau_window behind A",
     "profile": "highest attached sand particle per bin of max(profile_bin, 2 l0) m, then a three-bin running mean",
     "slope": "angle (deg, positive falling in the flow direction) of the least-squares line through the profile bins "
@@ -83,10 +88,11 @@ def lateral_config(run: Run) -> LateralConfig | None:
     xa = float(pp["boundary_a"])
     extent = abs(up - xa)
     aw = tuple(float(v) for v in pp.get("a_window", sf.A_WINDOW))
+    nw = tuple(float(v) for v in pp.get("near_a_window", sf.NEAR_A_WINDOW))
     sw = tuple(float(v) for v in pp.get("slope_window", sf.SLOPE_WINDOW))
     pw = tuple(float(v) for v in pp.get("plateau_window", (sf.PLATEAU_START, extent - sf.PLATEAU_END_MARGIN)))
     run.material_mask(pp["material"])  # checks the material exists
-    return LateralConfig(str(pp["material"]), xa, up, fd, sw, pw, aw, float(pp.get("profile_bin", sf.PROFILE_BIN)))
+    return LateralConfig(str(pp["material"]), xa, up, fd, sw, pw, aw, nw, float(pp.get("profile_bin", sf.PROFILE_BIN)))
 
 
 def reference_value(reference: dict, quantity: str, t: float) -> tuple[float | None, float | None]:
@@ -124,7 +130,8 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
 
     Returns {"distance" (M,) m from the upstream end of the tracked particles, "x0" (M,) m,
     "displacement" [(M,) m per time], "profile_x" (B,) m, "profile" [(B,) m: initial, then per time],
-    "metrics" [per time: {time, disp_a, plateau, slope (+ _paper, _experiment, _diff_paper, _diff_experiment)}]}.
+    "metrics" [per time: {time, disp_a, plateau, slope (+ _paper, _experiment, _diff_paper, _diff_experiment),
+    disp_near_a}]}.
     """
     l0 = run.l0
     sand = run.material_mask(cfg.material)
@@ -149,7 +156,8 @@ def analyse(run: Run, cfg: LateralConfig, indices: list[int]) -> dict:
         m = {"time": t,
              "disp_a": sf.displacement_at(p0, p, idx, cfg.x_a, cfg.a_window, cfg.flow_direction),
              "plateau": sf.plateau_displacement(p0, p, idx, cfg.x_a, cfg.plateau_window, cfg.flow_direction),
-             "slope": sf.slope_angle(px, h, cfg.x_a, cfg.slope_window, cfg.flow_direction)}
+             "slope": sf.slope_angle(px, h, cfg.x_a, cfg.slope_window, cfg.flow_direction),
+             "disp_near_a": sf.displacement_at(p0, p, idx, cfg.x_a, cfg.near_a_window, cfg.flow_direction)}
         for q in QUANTITIES:
             pv, ev = reference_value(run.case.reference, q, t)
             m[f"{q}_paper"], m[f"{q}_experiment"] = pv, ev

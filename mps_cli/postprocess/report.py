@@ -119,14 +119,7 @@ def summary_of(run: Run, indices: list[int], a: dict) -> dict:
     if a["lateral"] is not None:
         s["lateral"] = {
             "config": a["config"].as_dict(),
-            "definitions": {
-                "disp_a": "median horizontal displacement (m, + in the flow direction) of the 3 initial top-row sand "
-                          "particles nearest A",
-                "plateau": "mean displacement (m) of the initial top-row particles whose initial distance behind A "
-                           "lies in plateau_window_m_behind_a",
-                "slope": "angle (deg) of the least-squares line through the surface profile (highest attached sand "
-                         "particle per 2 l0 bin, 3-bin running mean) over slope_window_m_behind_a",
-            },
+            "definitions": {k: lt.DEFINITIONS[k] for k in ("disp_a", "disp_near_a", "plateau", "slope")},
             "metrics": [{k: (_num(v) if not isinstance(v, str) else v) for k, v in m.items()} for m in a["lateral"]["metrics"]],
         }
     stop = _stopped(run, s["generic"])
@@ -187,9 +180,12 @@ def table(summary: dict) -> str:
                 t = f"{m['time']:6.2f}" if k == 0 else " " * 6
                 lines.append(f"{t}  {lt.LABELS[q] + ' (' + unit + ')':<25} {f(m[q]):>9} {f(m[q + '_paper']):>10} "
                              f"{f(m[q + '_diff_paper'], True):>8} {f(m[q + '_experiment']):>11} {f(m[q + '_diff_experiment'], True):>8}")
+                if q == "disp_a" and m.get("disp_near_a") is not None:  # the same off the corner (no reference)
+                    lines.append(f"{' ' * 6}  {lt.LABELS['disp_near_a'] + ' (m)':<25} {f(m['disp_near_a']):>9}")
         cfg = lat["config"]
-        lines.append(f"windows (m behind A): slope {cfg['slope_window_m_behind_a']}, plateau {cfg['plateau_window_m_behind_a']}; "
-                     "experiment: final values")
+        lines.append(f"windows (m behind A): at A {cfg['a_window_m_behind_a']}, near A "
+                     f"{cfg.get('near_a_window_m_behind_a', '-')}, slope {cfg['slope_window_m_behind_a']}, plateau "
+                     f"{cfg['plateau_window_m_behind_a']}; experiment: final values")
     g = summary["generic"]
     lines.append(f"end of run t = {summary['simulated_time_s']:g} s ({summary['status']}): front {g['front_m_end']:.4f} m, "
                  f"column height {g['column_height_m_end']:.4f} m, max speed over the run {g['max_speed_m_s_max']:.3f} m/s, "
@@ -379,6 +375,8 @@ def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=prin
                 for q in lt.QUANTITIES:
                     unit = lt.QUANTITIES[q][2]
                     row[f"{q}_{unit}_t={ttag(t)}"] = None if m is None else _num(m[q])
+                    if q == "disp_a":  # the same off the sand's top corner, beside it
+                        row[f"disp_near_a_m_t={ttag(t)}"] = None if m is None else _num(m.get("disp_near_a"))
         c = a["curves"]
         curves[r.name] = c
         row.update({"front_m_end": _num(c["front"][-1]), "column_height_m_end": _num(c["column_height"][-1]),
@@ -405,7 +403,8 @@ def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=prin
         if lateral:
             pl.plot_compare_lateral(out / "compare_lateral.png", lateral, times, title)
     if echo:
-        cols = ["run", "completed"] + varied + [k for k in header if k.startswith(("disp_a_", "slope_", "error_"))]
+        cols = ["run", "completed"] + varied + [k for k in header if k.startswith(("disp_a_", "disp_near_a_", "slope_",
+                                                                                      "error_"))]
         echo("  ".join(cols))
         for row in rows:
             echo("  ".join(_fmt(row.get(k)) for k in cols))

@@ -39,6 +39,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 A_WINDOW = (0.0, 0.03)  # m behind A: the displacement at A
+# m behind A: the displacement near A, off the sand's top corner. The corner's few particles (2-6) are carried by the
+# water or not: in hamada1998 at l0 = 0.005 m a change of the solver tolerance from 1e-6 to 1e-7 moves the figure at
+# A by 10 cm at 1 s (0.197 to 0.093 m) and this one by 0.7 cm (docs/validation/hamada1998.md, "The figure at A").
+NEAR_A_WINDOW = (0.03, 0.10)
 PROFILE_BIN = 0.02  # m, width of the profile bins (at least 2 l0)
 SLOPE_WINDOW = (0.0, 0.3)  # m behind A
 PLATEAU_START = 0.4  # m behind A
