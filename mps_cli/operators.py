@@ -310,6 +310,8 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
                 pmin = pressure[j]
         g0 = g1 = g2 = 0.0
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        inv_rho_i = 1.0 / rho[i]  # also 2 / (rho_i + rho_j) where rho_j = rho_i, exactly: no division a pair there
+        shift = (pressure[i] - pmin) / rho[i]  # the repulsive shift's (P_i - P^_i) / rho_i, the same for every pair
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if kind[j] == DUMMY:
@@ -318,9 +320,9 @@ def pressure_acceleration(pos, pressure, kind, rho, start, index, re, n0, pairwi
             r = math.sqrt(r2)
             if r >= re or r2 == 0.0:
                 continue
-            inv_rho = 2.0 / (rho[i] + rho[j]) if pairwise else 1.0 / rho[i]
+            inv_rho = 2.0 / (rho[i] + rho[j]) if pairwise and rho[j] != rho[i] else inv_rho_i
             # (P_j - P_i)/rho_ij + (P_i - P^_i)/rho_i: see the docstring
-            f = dim / n0 * (((pressure[j] - pressure[i]) * inv_rho + (pressure[i] - pmin) / rho[i]) / r2 * weight(r, re))
+            f = dim / n0 * (((pressure[j] - pressure[i]) * inv_rho + shift) / r2 * weight(r, re))
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
             dz = pos[j, 2] - pos[i, 2] if dim == 3 else 0.0

@@ -88,6 +88,7 @@ def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pa
             length[i + 1] = 1
             continue
         diag = diag_extra if pairwise else diag_extra * rho[i]
+        inv_rho = 1.0 / rho[i]  # 2 / (rho_i + rho_j) where rho_j = rho_i: the same double, without a division a pair
         k += 1
         for q in range(start[i], start[i + 1]):
             j = index[q]
@@ -99,7 +100,7 @@ def _fill_rows(pos, kind, rho, dirichlet, start, index, re, coef, diag_extra, pa
                 continue
             c = coef * weight(r, re)
             if pairwise:
-                c *= 2.0 / (rho[i] + rho[j])
+                c *= inv_rho if rho[j] == rho[i] else 2.0 / (rho[i] + rho[j])
             diag += c
             if not dirichlet[j]:
                 cols[k] = j
