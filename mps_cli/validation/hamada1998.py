@@ -38,7 +38,12 @@ NO_VTU = "output.vtu=false"
 # (0.2172 / 0.1747 / 0.1734 m at A, 0.0356 / 0.0821 / 0.1611 m on the plateau): the effect of a perturbation at
 # round-off, well inside the 1 cm.
 QUICK_OVERRIDES = ("particles.spacing=0.01", NO_VTU)
-RECORDED = {"disp_a": (0.21952, 0.17850, 0.17730), "plateau": (0.03575, 0.08266, 0.16216)}  # m at TIMES
+RECORDED = {"disp_a": (0.21952, 0.17850, 0.17730), "plateau": (0.03575, 0.08266, 0.16216),  # m at TIMES
+            # the displacement near A (3-10 cm behind A, off the sand's top corner), recorded 2026-12-23 with the
+            # solver of commit eb6dc00 by the same command on two threads (2735 steps); that run read 0.2199 / 0.1851 /
+            # 0.1817 m at A and 0.0357 / 0.0813 / 0.1604 m on the plateau, within 0.5 cm of the figures above
+            "disp_near_a": (0.24506, 0.20862, 0.20434)}
+GUARDED = (("disp_a", "displacement at A"), ("disp_near_a", "displacement near A"), ("plateau", "plateau"))
 RECORDED_TOL = 0.01  # m: the issue: "a quick-tier benchmark at 0.01 m with its recorded figures (within 1 cm)"
 
 # Full tier: the study the docs quote (docs/validation/hamada1998.md; docs/figures/hamada1998_convergence_table.txt)
@@ -270,7 +275,8 @@ def _at(res, t: float) -> dict:
     return next(m for m in res["metrics"] if abs(m["time"] - t) < 1e-9)
 
 
-@register("hamada1998", checks="the reference paper's lateral spreading: displacement at A and plateau at 1 / 1.5 / 2 s",
+@register("hamada1998", checks="the reference paper's lateral spreading: displacement at A, near A and plateau at "
+                                "1 / 1.5 / 2 s",
           source="quick: this code's recorded figures at l0 = 0.01 m (a regression guard); full: the convergence "
                  "study's finest run, l0 = 0.0035 m (docs/validation/hamada1998.md)",
           tolerance="quick: within 1 cm of the recorded figures; full: l0 = 0.005 m within 10% or 1 cm of "
@@ -286,7 +292,7 @@ def run(tier: str, out: Path) -> list[Check]:
         r, cfg, ts, res, _ = measure(run_dir, TIMES)
         lateral_figures(r, cfg, res, out, "hamada1998")
         checks = []
-        for q, label in (("disp_a", "displacement at A"), ("plateau", "plateau")):
+        for q, label in GUARDED:
             for k, t in enumerate(TIMES):
                 checks.append(Check.absolute(f"{label} at {t:g} s, l0 = 0.01 m (recorded)", _at(res, t)[q],
                                              RECORDED[q][k], RECORDED_TOL, "m"))
@@ -299,7 +305,7 @@ def run(tier: str, out: Path) -> list[Check]:
     plt_src = out / "convergence" / "convergence.png"
     (out / "hamada1998_convergence.png").write_bytes(plt_src.read_bytes())
     checks = []
-    for q, label in (("disp_a", "displacement at A"), ("plateau", "plateau")):
+    for q, label in GUARDED:
         for t in TIMES:
             ref = _at(fine, t)[q]
             checks.append(Check.absolute(f"{label} at {t:g} s, l0 = {CASE_SPACING:g} m against {SPACINGS[-1]:g} m",
