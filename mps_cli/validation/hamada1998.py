@@ -55,7 +55,8 @@ BAND_REL, BAND_ABS = 0.10, 0.01  # the issue's convergence target: within 10% or
 CURVE_TOL = 0.015  # m: the surface displacement curve between the two finest spacings (the target)
 CURVE_BIN = 0.01  # m of initial position: the surface displacement curves are compared on bins this wide
 CORNER = 0.02  # m: the top corner of the sand at A, reported apart (its few particles move most with the spacing)
-QUANTITIES = (("disp_a", "disp. at A", "m"), ("plateau", "plateau", "m"), ("slope", "slope", "deg"))
+QUANTITIES = (("disp_a", "disp. at A", "m"), ("disp_near_a", "disp. near A", "m"), ("plateau", "plateau", "m"),
+              ("slope", "slope", "deg"))
 
 
 def band(reference: float) -> float:
