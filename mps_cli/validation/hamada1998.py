@@ -49,8 +49,10 @@ RECORDED_TOL = 0.01  # m: the issue: "a quick-tier benchmark at 0.01 m with its 
 # Full tier: the study the docs quote (docs/validation/hamada1998.md; docs/figures/hamada1998_convergence_table.txt)
 SPACINGS = (0.01, 0.007, 0.005, 0.0035)  # m, coarse to fine
 CASE_SPACING = 0.005  # m, the spacing cases/hamada1998.toml runs at
-# The converged figures: the finest run of the docs' study, l0 = 0.0035 m (65,028 particles), at TIMES
-CONVERGED = {"disp_a": (0.221, 0.189, 0.204), "plateau": (0.035, 0.088, 0.184)}  # m
+# The converged figures: the finest run of the docs' study, l0 = 0.0035 m (65,028 particles), at TIMES; remade
+# 2026-12-23 with commit eb6dc00 by `mps validate hamada1998 --tier full` (8278 steps, two threads). The study of an
+# earlier solver gave 0.221 / 0.189 / 0.204 m at A and 0.035 / 0.088 / 0.184 m on the plateau
+CONVERGED = {"disp_a": (0.229, 0.198, 0.206), "plateau": (0.035, 0.089, 0.184)}  # m
 BAND_REL, BAND_ABS = 0.10, 0.01  # the issue's convergence target: within 10% or 1 cm, whichever is larger
 CURVE_TOL = 0.015  # m: the surface displacement curve between the two finest spacings (the issue's target)
 CURVE_BIN = 0.01  # m of initial position: the surface displacement curves are compared on bins this wide
