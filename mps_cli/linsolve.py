@@ -479,9 +479,10 @@ class AMGCG(LinearSolver):
     built from and is no measure of the rest: in the hamada1998 flow at
     l0 = 0.005 m it takes 7 iterations and the next step's already 11-12 (a
     fresh set-up would give 8), so a base taken from it rebuilt every 25-40
-    steps for nothing (docs/performance.md, "The solvers' hierarchy"). The cost of a setup is counted in iterations, a fixed
-    figure measured once (``setup_cost_iterations``), not timed at run time,
-    so that the schedule, and with it the run, is reproducible.
+    steps for nothing (docs/performance.md, "The solvers' hierarchy"). The
+    cost of a setup is counted in iterations, a fixed figure measured once
+    (``setup_cost_iterations``), not timed at run time, so that the schedule,
+    and with it the run, is reproducible.
     """
 
     name = "amg"
