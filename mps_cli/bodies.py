@@ -65,7 +65,6 @@ from pathlib import Path
 import numpy as np
 from numba import njit, prange
 
-from . import operators as op
 from .case import Case
 from .jit import PRANGE
 from .operators import DUMMY, FLUID, distance2, pair_viscosity, weight

@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 import click
-import numpy as np
 
 from . import __version__
 from .case import CaseError, load_case
@@ -191,7 +190,7 @@ main.add_command(sweep)
 def schema(out, cases):
     """Write the case format as JSON Schema (for editors that validate and complete TOML as it is typed).
 
-    Generated from the tables the parser checks against (mps_cli/case.py). Point an editor at it, e.g. the first
+    Generated from the tables the parser checks against (mps_cli/case/keys.py). Point an editor at it, e.g. the first
     line `#:schema ./mps-case.schema.json` of a case file for VS Code's Even Better TOML (taplo).
     """
     from .schema import render, validate_files

@@ -52,7 +52,7 @@ divergence and a half-spacing surface pressure, is the study script ``git show 5
 
 The system is square, not symmetric, and indefinite; it is solved by a sparse LU factorisation (SuperLU): a
 version for cases of up to some 10^4 particles (about 0.2 s per step at 2,900 particles on the 2-core VM).
-Rigid bodies are not part of this step (case.py refuses them with it).
+Rigid bodies are not part of this step (mps_cli/case/parse.py refuses them with it).
 """
 
 from __future__ import annotations

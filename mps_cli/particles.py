@@ -142,7 +142,7 @@ def body_positions(case: Case, body) -> tuple[np.ndarray, np.ndarray]:
 
     A box's particles sit on the l0 lattice from its `min` (cell faces on its outline when the box is a whole
     number of spacings), a cylinder's on the lattice whose nodes include its centre (symmetric about it); with the
-    outline on the tank's lattice (case.py warns otherwise) they continue the fluid's lattice."""
+    outline on the tank's lattice (mps_cli/case/geometry.py warns otherwise) they continue the fluid's lattice."""
     l0 = case.spacing
     if body.shape == "box":
         pts = _lattice(body.min, body.max, l0)

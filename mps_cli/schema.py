@@ -69,7 +69,7 @@ def _value(key: c.Key) -> dict:
             s["maxItems"] = key.length
     elif k == "table":
         s = {"type": "object"}
-    else:  # a new kind in case.py must be taught here
+    else:  # a new kind in case/keys.py must be taught here
         raise ValueError(f"schema: unknown key kind {k!r}")
     doc = key.doc + (f" ({key.unit})" if key.unit else "")
     if doc:
@@ -132,7 +132,7 @@ def json_schema() -> dict:
         "reference": _table(c.REFERENCE_KEYS, {"experiment": _table(c.EXPERIMENT_KEYS), "paper_mps": _paper_mps()}),
     }
     missing = set(c.TOP_LEVEL) - set(props)
-    if missing:  # a new top-level table in case.py must be taught here
+    if missing:  # a new top-level table in case/keys.py must be taught here
         raise ValueError(f"schema: tables {sorted(missing)} not described")
     required = [n for n, keys in c.SCHEMA.items() if any(k.default is c.REQUIRED for k in keys.values())]
     return {

@@ -1,4 +1,4 @@
-"""docs/case-reference.md is generated from the schema in mps_cli/case.py and must match it."""
+"""docs/case-reference.md is generated from the case format in mps_cli/case/keys.py and must match it."""
 
 from __future__ import annotations
 

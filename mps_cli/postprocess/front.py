@@ -32,7 +32,7 @@ DAMBREAK_REFERENCES = {
 }
 ERROR_WINDOW = (0.4, 2.5)  # T range of the dam-break front error
 GATE_SHIFT = 0.175  # T shift for the experiment's gate-lift delay (docs/validation/dam-break.md)
-REST_WINDOW = DEFAULT_REST_WINDOW  # s, default window of the mean-velocity ("displacement rate") curves (case.py)
+REST_WINDOW = DEFAULT_REST_WINDOW  # s, default window of the mean-velocity ("displacement rate") curves (case/keys.py)
 
 
 def front_position(x: np.ndarray, y: np.ndarray, l0: float, floor: float = 0.0, band: float = 3.0, gap: float = 2.0) -> float:
