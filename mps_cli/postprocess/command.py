@@ -47,13 +47,17 @@ def postprocess(run_dirs, times, out, compare, colourings, no_plots):
     from .rundir import PostprocessError
 
     t = _times(times)
+
+    def stderr(msg: str) -> None:
+        click.echo(msg, err=True)
+
     try:
         if compare:
-            compare_runs(list(run_dirs), t, out, echo=click.echo, plots=not no_plots, warn=lambda m: click.echo(m, err=True))
+            compare_runs(list(run_dirs), t, out, echo=click.echo, plots=not no_plots, warn=stderr, note=stderr)
         else:
             if len(run_dirs) != 1:
                 _fail("give one RUN_DIR, or --compare RUN_DIR...")
-            postprocess_run(run_dirs[0], t, out, colourings or ("material",), echo=click.echo,
-                            warn=lambda m: click.echo(m, err=True), plots=not no_plots)
+            postprocess_run(run_dirs[0], t, out, colourings or ("material",), echo=click.echo, warn=stderr,
+                            plots=not no_plots, note=stderr)
     except PostprocessError as exc:
         _fail(str(exc))

@@ -91,7 +91,7 @@ def summary_of(run: Run, indices: list[int], a: dict) -> dict:
     """The summary.json content."""
     c = a["curves"]
     s = {
-        "run": str(run.path), "case": run.case.name, "completed": run.completed,
+        "run": run.path.name, "case": run.case.name, "completed": run.completed,
         "status": run.manifest.get("status"), "simulated_time_s": float(run.times[-1]),
         "snapshots": len(run.times), "times_s": [float(run.times[i]) for i in indices],
         "generic": {
@@ -216,8 +216,10 @@ def table(summary: dict) -> str:
 
 
 def postprocess_run(run_dir, times: list[float] | None = None, out=None, colourings=("material",), echo=print,
-                    warn=None, plots: bool = True) -> dict:
-    """Write every output of one run directory (see the module docstring); returns the summary."""
+                    warn=None, plots: bool = True, note=None) -> dict:
+    """Write every output of one run directory (see the module docstring); returns the summary. ``echo`` gets
+    the table, ``warn`` the warnings, ``note`` where the outputs went (the command sends the last two to stderr, so
+    a table redirected to a file holds no machine path)."""
     from . import plots as pl
 
     run = load_run(run_dir)
@@ -274,7 +276,8 @@ def postprocess_run(run_dir, times: list[float] | None = None, out=None, colouri
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if echo:
         echo(table(summary))
-        echo(f"outputs in {out}")
+    if note:
+        note(f"outputs in {out}")
     return summary
 
 
@@ -328,7 +331,7 @@ def _fmt(v) -> str:
 
 
 def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=print, plots: bool = True,
-                 warn=None) -> list[dict]:
+                 warn=None, note=None) -> list[dict]:
     """Overlay the curves of several runs and write compare.csv (one row per run); returns the rows.
 
     A run directory that cannot be read (a sweep member that never started, say) gets a row with
@@ -408,5 +411,6 @@ def compare_runs(run_dirs, times: list[float] | None = None, out=None, echo=prin
         echo("  ".join(cols))
         for row in rows:
             echo("  ".join(_fmt(row.get(k)) for k in cols))
-        echo(f"outputs in {out}")
+    if note:
+        note(f"outputs in {out}")
     return rows
