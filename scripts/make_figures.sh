@@ -136,6 +136,9 @@ if want piles; then
   cp "$RUNS/validate/piles_3d/pile_displacement_plan.png" "$FIG/hamada1998_piles_displacement.png"
   stamp piles "$t0"
 fi
+if [[ -d "$RUNS/validate" ]]; then  # the benchmarks' records, and the pages' tables generated from them
+  "$PY" -m mps_cli.validation.records --record "$RUNS/validate"
+fi
 stamp "all ($ONLY)" "$t_all"
 if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d models piles" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"

@@ -81,3 +81,45 @@ def test_benchmarks_page_is_up_to_date():
 
     assert page.main(["--check", str(ROOT / "docs" / "validation" / "benchmarks.md")]) == 0, (
         "regenerate: python -m mps_cli.validation.page > docs/validation/benchmarks.md")
+
+
+def test_pages_agree_with_their_records():
+    """Every `<!-- validate-record: NAME TIER -->` block of docs/validation/ is what its record renders, and every
+    block has a record (python -m mps_cli.validation.records --pages regenerates them)."""
+    from mps_cli.validation import records
+
+    assert records.pages(), "no page quotes a record"
+    assert records.stale() == [], "\n".join(records.stale())
+
+
+def test_a_changed_record_makes_its_page_stale(tmp_path):
+    """The check can fail: a record whose measured figure changes no longer matches the page rendered from it,
+    and a block without a record is reported."""
+    from mps_cli.validation import records
+
+    out = tmp_path / "out" / "hydrostatic"
+    out.mkdir(parents=True)
+    rec = {"name": "hydrostatic", "tier": "quick", "started": "2026-12-24 00:00:00", "wall_seconds": 30.0,
+           "out": str(out), "figures": [str(out / "hydrostatic.png")], "commit": "abcdef0",
+           "checks": [{"quantity": "bottom pressure", "measured": 4400.0, "reference": 4414.5,
+                       "tolerance": "within 3%", "passed": True, "unit": "Pa"}]}
+    (out / "result.json").write_text(json.dumps(rec))
+    rdir, pdir = tmp_path / "records", tmp_path / "pages"
+    pdir.mkdir()
+    written = records.record(tmp_path / "out", records=rdir, quick=tmp_path / "quick.json")
+    kept = json.loads(written[0].read_text())
+    assert kept["out"] == "hydrostatic" and kept["figures"] == ["hydrostatic.png"], "machine paths kept"
+    page = pdir / "p.md"
+    page.write_text("# P\n\n<!-- validate-record: hydrostatic quick -->\n<!-- /validate-record -->\n")
+    assert records.stale(pdir, rdir), "an unrendered block passed"
+    records.rewrite(pdir, rdir)
+    assert records.stale(pdir, rdir) == []
+    text = page.read_text()
+    assert "| hydrostatic | bottom pressure | 4400 Pa | 4414 Pa | within 3% | pass |" in text, text
+    assert "commit abcdef0" in text and "1 of 1 checks" in text
+    rec["checks"][0]["measured"] = 4300.0
+    (out / "result.json").write_text(json.dumps(rec))
+    records.record(tmp_path / "out", records=rdir, quick=tmp_path / "quick.json")
+    assert records.stale(pdir, rdir), "a changed record left its page passing"
+    page.write_text(text + "\n<!-- validate-record: dambreak full -->\n<!-- /validate-record -->\n")
+    assert any("no record dambreak_full.json" in s for s in records.stale(pdir, rdir))
