@@ -145,7 +145,7 @@ class Constants:
         re_n, re_lap = s.re_number_density * l0, s.re_laplacian * l0
         n0, _, count0 = op.lattice_constants(re_n, l0, dim)
         n0_lap, lam, _ = op.lattice_constants(re_lap, l0, dim)
-        return cls(dim, l0, re_n, re_lap, n0, n0_lap, lam, count0, 0.3 * l0)
+        return cls(dim, l0, re_n, re_lap, n0, n0_lap, lam, count0, s.neighbor_skin * l0)
 
     def viscous_dt_limit(self, nu_max: float, diffusion_number: float) -> float:
         """Explicit viscosity: dt <= D lambda / (2 d nu_max) (s).

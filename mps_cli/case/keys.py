@@ -97,6 +97,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                  doc="kernel radius of the particle number density and the gradient"),
         "re_laplacian": Key("float", 3.1, in_range(1.0, 10.0), unit="l0",
                             doc="kernel radius of the Laplacian (pressure equation, viscosity); >= re_number_density"),
+        "neighbor_skin": Key("float", 0.3, in_range(0.0, 2.0), unit="l0",
+                             doc="margin of the neighbour lists: they are rebuilt when a particle has moved half of "
+                                 "it; a larger skin rebuilds less often and lengthens every neighbour loop"),
         "free_surface_threshold": Key("float", 0.97, in_range(0.0, 1.0),
                                       doc="beta: a particle with n* < beta n0 is on the free surface (P = 0)"),
         "neighbor_count_threshold": Key("float", 0.0, in_range(0.0, 1.0),

@@ -281,6 +281,7 @@ class SolverConfig:
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
     # of the yield-stress law is taken from (rheology/); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
+    neighbor_skin: float = 0.3  # x l0, margin of the neighbour lists (rebuilt when a particle moved half of it)
 
 
 @dataclass(frozen=True)
