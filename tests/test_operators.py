@@ -79,6 +79,27 @@ def test_neighbor_search_matches_brute_force(dim):
         assert got == ref[i]
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_neighbor_lists_keep_the_cell_order(dim):
+    """Each list holds its neighbours cell by cell (the flat cell id ascending, x fastest) and by particle index
+    within a cell, whatever order the scan visits the particles in: the order every kernel sums in, so a change of
+    the scan leaves the results bit for bit (mps_cli/neighbors.py)."""
+    from mps_cli.neighbors import CELLS_PER_RADIUS
+
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(0.0, 1.0, size=(800, dim))
+    radius = 0.11
+    start, index = neighbor_list(pos, radius)
+    cell = radius / CELLS_PER_RADIUS
+    c = np.floor((pos - pos.min(axis=0)) / cell).astype(np.int64)
+    nc = c.max(axis=0) + 1
+    flat = c[:, 0] + nc[0] * c[:, 1] + (nc[0] * nc[1] * c[:, 2] if dim == 3 else 0)
+    for i in range(len(pos)):
+        js = index[start[i]:start[i + 1]].astype(np.int64)
+        key = flat[js] * len(pos) + js
+        assert np.all(np.diff(key) > 0), i
+
+
 def test_viscous_term_of_linear_velocity_vanishes():
     # nu lap u = 0 for u linear in space (interior of a full lattice)
     l0 = 0.01
