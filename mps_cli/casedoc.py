@@ -48,7 +48,7 @@ TABLES = [  # (heading, table name in the file, keys, note)
      "`radius` >= 2 `particles.spacing`; a circle in 2D, in 3D a vertical cylinder of `length` along z, a pile) filled inwards with `wall_rows` rows of wall particles; the "
      "keys of the other shape are refused. Fluid particles inside the outline are not created, so a body may sit "
      "in a fluid block (a block wholly inside a body is refused). A body lies inside the tank over its whole "
-     "motion and does not overlap another body at t = 0 (they may touch). A `prescribed` motion needs "
+     "motion and overlaps no other body over it (they may touch). A `prescribed` motion needs "
      "`motion_time` and `motion_velocity` (refused for a `fixed` body), one velocity per time, covering "
      "[0, `time.end_time`]; the velocity is interpolated linearly and the position is its exact integral. The "
      "force on each body goes to `forces_<name>.csv` in the run directory (N/m in 2D, N in 3D)."),

@@ -86,6 +86,12 @@ def _bodies(ctx: _Ctx, raw, dim: int, l0: float, tank: Tank, blocks, re_n: float
         for j, o in enumerate(out):
             if _outlines_overlap(body, o, eps):
                 ctx.fail(path, f"overlaps body[{j}] ({o.name!r}) at t = 0; bodies must not overlap (they may touch)")
+            t_hit = _first_overlap(body, o, end_time, eps)
+            if t_hit is not None:
+                mover = path if body.motion == "prescribed" else f"body[{j}]"
+                ctx.fail(f"{mover}.motion_velocity", f"the motion brings {path} ({body.name!r}) into body[{j}] "
+                         f"({o.name!r}) at t = {t_hit:.4g} s; allowed: motions that keep the bodies apart up to "
+                         "time.end_time (they may touch)")
         if not _on_lattice(body, tank.min, l0) and any(_gap(blk, body) < re_n * l0 for blk in blocks):
             warnings.append(f"{ctx.source}: {path}: the outline is not on the cell faces of the l0 lattice from "
                             "tank.min (a cylinder: its centre not on a lattice node); its particles and the fluid's "
@@ -172,6 +178,33 @@ def _body_in_tank(ctx: _Ctx, path: str, body: Body, tank: Tank, end_time: float,
                 ctx.fail(f"{path}.{what}", f"the body {'lies' if t == 0.0 else 'moves'} outside the tank at "
                          f"t = {t:g} s ({'xyz'[d]} from {lo[d]:g} to {hi[d]:g} m, {side}); allowed: inside "
                          f"tank.min = {_fmt_vec(tank.min)} .. tank.max = {_fmt_vec(tank.max)} up to time.end_time")
+
+
+MOTION_SAMPLES = 2000  # times between 0 and time.end_time at which moving bodies are checked for overlap
+
+
+def _moved(body: Body, t: float) -> Body:
+    """The body's outline displaced to time t (s)."""
+    d = body.displacement(t)
+    if body.shape == "box":
+        return dataclasses.replace(body, min=tuple(a + s for a, s in zip(body.min, d)),
+                                   max=tuple(b + s for b, s in zip(body.max, d)))
+    return dataclasses.replace(body, centre=tuple(c + s for c, s in zip(body.centre, d)))
+
+
+def _first_overlap(a: Body, b: Body, end_time: float, eps: float) -> float | None:
+    """The first time in (0, end_time] at which two bodies, one of them moving, overlap, or None. Checked at
+    both motion tables' times and at MOTION_SAMPLES times between (the positions are piecewise quadratic, so a
+    crossing shorter than end_time / MOTION_SAMPLES could pass unseen)."""
+    if a.motion != "prescribed" and b.motion != "prescribed":
+        return None
+    times = {end_time * k / MOTION_SAMPLES for k in range(1, MOTION_SAMPLES + 1)}
+    for body in (a, b):
+        times |= {t for t in body.motion_time if 0.0 < t < end_time}
+    for t in sorted(times):
+        if _outlines_overlap(_moved(a, t), _moved(b, t), eps):
+            return t
+    return None
 
 
 def _outlines_overlap(a: Body, b: Body, eps: float) -> bool:
