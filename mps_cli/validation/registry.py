@@ -188,6 +188,7 @@ def run_benchmark(name: str, tier: str, out: Path, catch: bool = True) -> Result
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     res = Result(name, tier, out=str(out), started=time.strftime("%Y-%m-%d %H:%M:%S"))
+    commit = _commit()  # the code that runs: taken at the start (a commit made during a long run is not it)
     t0 = time.perf_counter()
     try:
         res.checks = list(b.run(tier, out))
@@ -198,7 +199,7 @@ def run_benchmark(name: str, tier: str, out: Path, catch: bool = True) -> Result
         (out / "error.txt").write_text(traceback.format_exc())
     res.wall_seconds = time.perf_counter() - t0
     res.figures = sorted(p.name for p in out.glob("*.png"))
-    record = {"mps_cli_version": _version(), "commit": _commit(), **res.to_json(),
+    record = {"mps_cli_version": _version(), "commit": commit, **res.to_json(),
               "benchmark": {"checks": b.checks, "source": b.source, "tolerance": b.tolerance, "docs": b.docs}}
     (out / "result.json").write_text(json.dumps(record, indent=2, default=float) + "\n")
     return res
