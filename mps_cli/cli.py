@@ -111,6 +111,15 @@ def run(case_file, out, end_time, overrides, overwrite, force, resume_dir, quiet
             err=True,
         )
         click.echo("  seconds per phase: " + ", ".join(f"{k} {v:.2f}" for k, v in ph.items()), err=True)
+        setups = manifest.get("amg_setups") or {}
+        vis = manifest.get("viscous_iterations")
+        solvers = [f"AMG set-ups: pressure {setups['pressure']}"] if "pressure" in setups else []
+        if "viscous" in setups:
+            solvers.append(f"viscous {setups['viscous']}")
+        if vis:
+            solvers.append(f"viscous iterations mean {vis['mean']:.1f} a step")
+        if solvers:
+            click.echo("  " + ", ".join(solvers), err=True)
 
 
 @main.command()

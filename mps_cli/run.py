@@ -270,8 +270,12 @@ def _execute(case: Case, out: Path, p: Particles, manifest: Manifest, h5: HDF5Wr
                              "count": n_it},
         dt={"min": min(dts) if dts else None, "max": max(dtx) if dtx else None},
         neighbour_rebuilds=int(prior.get("neighbour_rebuilds", 0) if restore is not None else 0) + sim.stepper.rebuilds,
+        amg_setups=_amg_setups(sim.stepper, prior.get("amg_setups") if restore is not None else None),
         frozen_particles=int(sim.frozen.sum()),
     )
+    vis = _viscous_iterations(sim.stepper, prior.get("viscous_iterations") if restore is not None else None)
+    if vis is not None:
+        result["viscous_iterations"] = vis
     if failure is not None:
         result["failure"] = {"reason": failure.reason, "step": failure.step, "time": failure.time}
     if interrupted is not None:
@@ -308,6 +312,29 @@ def _pid_alive(pid) -> bool:
     except (OSError, ValueError, TypeError):
         return False
     return True
+
+
+def _amg_setups(stepper, prior: dict | None) -> dict:
+    """AMG hierarchy set-ups of the run (pressure; viscous where the implicit viscosity uses AMG), added to a
+    resumed run's earlier ones."""
+    prior, out = prior or {}, {}
+    if hasattr(stepper.solver, "setups"):
+        out["pressure"] = int(prior.get("pressure", 0)) + int(stepper.solver.setups)
+    vs = getattr(stepper.viscous, "solver", None)
+    if vs is not None and hasattr(vs, "setups"):
+        out["viscous"] = int(prior.get("viscous", 0)) + int(vs.setups)
+    return out
+
+
+def _viscous_iterations(stepper, prior: dict | None) -> dict | None:
+    """Mean iterations per step of the implicit viscous solve (every velocity component summed), or None without
+    one; a resumed run's earlier steps included."""
+    prior = prior or {}
+    n_old = int(prior.get("count", 0))
+    n = n_old + stepper.viscous_solves
+    if n == 0:
+        return None
+    return {"mean": (float(prior.get("mean", 0.0)) * n_old + stepper.viscous_iterations) / n, "count": n}
 
 
 def load_resume_case(run_dir: Path, overrides: list[str], case_file: str | None = None) -> Case:

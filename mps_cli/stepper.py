@@ -185,6 +185,8 @@ class Stepper:
         self._list_pos = None  # positions at the last build
         self._widths = (0, 0)  # neighbour-buffer widths of the next build (from the last one)
         self.rebuilds = 0
+        self.viscous_iterations = 0  # implicit viscous solves: iterations summed over the steps (run.json)
+        self.viscous_solves = 0
         # 2. the materials' stress models (rheology/: rate laws, elasto-plastic sand; each call a no-op without them),
         # the implicit viscous solve (None: the explicit viscosity of the paper's eq. 2)
         self.stress = StressModels(case, self.c.re_n, self.c.n0, self.c.re_lap)
@@ -284,6 +286,8 @@ class Stepper:
                     acc_prev = visc.smoothed_acceleration(p.position, acc_prev, p.kind, near_s, near_i, c.re_n)
             u_star, x_star = self.viscous.predict(p.position, vel_n, p.kind, p.viscosity, p.density, start, index,
                                                   self.gravity, dt, acc_prev, marker)
+            self.viscous_iterations += self.viscous.iterations
+            self.viscous_solves += 1
             # the solved velocity (before the last pressure gradient is taken off again): the bodies' viscous force
             # and the elasto-plastic stress update (the velocity its elastic increment was taken with) use it
             if bodies is not None or self.stress.needs_solved_velocity:

@@ -336,6 +336,21 @@ def test_resumed_run_matches_an_uninterrupted_one(solver, tmp_path):
     ma = json.loads((tmp_path / "full" / "run.json").read_text())
     assert m["steps"] == ma["steps"] and m["neighbour_rebuilds"] == ma["neighbour_rebuilds"]
     assert (tmp_path / "half" / "vtu" / "dambreak.pvd").read_text().count("<DataSet") == 7
+    if solver == "amg":  # the resumed run sets a hierarchy up again at the resume: its count is the two parts'
+        assert ma["amg_setups"]["pressure"] >= 1 and m["amg_setups"]["pressure"] >= ma["amg_setups"]["pressure"]
+    else:
+        assert "pressure" not in ma["amg_setups"]
+    assert "viscous_iterations" not in ma  # explicit viscosity: no viscous solve
+
+
+def test_run_json_reports_the_viscous_solve(tmp_path):
+    """With the implicit viscosity, run.json reports the viscous solve's mean iterations per step and its AMG
+    set-ups beside the pressure solve's (what the phase table alone does not tell)."""
+    over = TINY + ["time.end_time=0.02", "solver.viscosity_scheme='implicit'", "solver.linear_solver='amg'"]
+    m = run_case(load_case(DAMBREAK, over), tmp_path / "run", quiet=True)
+    vis = m["viscous_iterations"]
+    assert vis["count"] == m["steps"] and vis["mean"] >= 1.0
+    assert m["amg_setups"]["pressure"] >= 1 and m["amg_setups"]["viscous"] >= 1
 
 
 def test_resumed_run_with_a_moving_body_matches_an_uninterrupted_one(tmp_path):
