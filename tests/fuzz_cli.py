@@ -38,7 +38,7 @@ from click.testing import CliRunner
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mps_cli import case as schema  # noqa: E402
+from mps_cli.case import keys as schema  # noqa: E402  (the case format: every table's keys)
 from mps_cli.cli import main  # noqa: E402
 
 CASES = ROOT / "cases"
