@@ -499,6 +499,11 @@ class AMGCG(LinearSolver):
     # the 8 nearest neighbours (the 3 x 3 stencil in 2D) as strong: 3 levels (7.9k -> 850 -> 60), 8-9 iterations,
     # about 20% less time per solve, set-ups included (docs/performance.md, "The solvers' hierarchy").
     strength_theta = 0.05
+    # In 3D the same reading gives |a_ij| / a_ii = 0.039 at r = l0, 0.022 at sqrt(2) l0, 0.015 at sqrt(3) l0 and 0.010
+    # at 2 l0 (n0 = 54 at re = 3.1 l0): theta = 0.05 keeps no neighbour at all as strong, and the pressure solve of
+    # SPHERIC Test 2 takes 20-23 iterations; theta = 0.02 keeps the 18 nearest (the 3 x 3 x 3 stencil less its
+    # corners), as 0.05 does in 2D: 6-8 iterations, 10 with theta = 0 (docs/performance.md, "Three dimensions").
+    strength_theta_3d = 0.02
     sweeps = 1  # Jacobi sweeps before and after each coarse correction (1: 15 cheaper iterations beat 11 with 2)
 
     def __init__(self, tolerance, max_iterations):
