@@ -19,7 +19,7 @@
 #                hamada1998_convergence_table.txt, hamada1998_convergence_standard_table.txt,
 #                hamada1998_convergence_particle_viscosity_table.txt
 #   spheric      mps validate spheric_test6 --tier full -> spheric_test6_drag.png, spheric_test6_table.txt
-#   spheric3d    mps validate spheric_test2 --tier full (104k particles to 2 s; about 30 min on 2 cores) ->
+#   spheric3d    mps validate spheric_test2 --tier full (104k particles to 2 s; about 20 min on 2 cores) ->
 #                spheric_test2.png, spheric_test2_table.txt, spheric_test2_particles_t0.5.png
 #   three_d      mps validate hamada1998_3d --tier full (l0 = 0.02 m, 0.1 and 0.3 m wide) -> hamada1998_3d_table.txt
 #   models       mps validate models --tier full: the four sand models on hamada1998 (about 1.5 h on 2 cores) ->

@@ -151,8 +151,8 @@ def figure(c: dict, path: Path, title: str) -> None:
 @register("spheric_test2", checks="3D dam break onto a box: water heights at the gauges, impact pressures on the box",
           source="Kleefsman et al. 2005 (MARIN experiment, SPHERIC Test 2)",
           tolerance="H2, H4 within 0.03 m (mean absolute error); full: P1, P3 arrival 0.02 s, peak 25%, mean 20%",
-          minutes={"quick": 1.7, "full": 29.0},  # quick: 101 s measured on one thread beside two other runs; full:
-          #                                          1,715 s on 2 cores, nothing beside it (2026-12-24, the page)
+          minutes={"quick": 1.7, "full": 20.0},  # quick: 101 s measured on one thread beside two other runs; full:
+          #                                          1,157 s on 2 cores, nothing beside it (2026-12-24, the page)
           docs="docs/validation/spheric-test2.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.case import load_case
