@@ -153,7 +153,8 @@ def case_info(case: Case) -> str:
             lines.append(f"    elastoplastic: G = {r.shear_modulus:g} Pa, nu = {r.poisson_ratio:g}; Mohr-Coulomb phi = "
                          f"{r.friction_angle:g} deg, c = {r.cohesion:g} Pa, psi = {r.dilatancy_angle:g} deg, tension "
                          f"cut-off {r.tension_cutoff:g} Pa; p' filtered over {r.pressure_filter:g} s; initial stress "
-                         + (f"K0 = {k0:.3g}" if r.initial_stress == "k0" else "isotropic")
+                         + {"k0": f"K0 = {k0:.3g}", "slope": "the infinite slope's least-mobilised state"}.get(
+                             r.initial_stress, "isotropic")
                          + " (elastic increment in the implicit viscous solve)")
             if r.pore_pressure:
                 lines.append(f"    pore water below {r.water_level:g} m: c_v = {r.consolidation_coefficient:g} m^2/s, "

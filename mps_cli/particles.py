@@ -210,13 +210,16 @@ def build_particles(case: Case) -> Particles:
     if consolidation.active(case):  # initial excess pore pressure from the initial geometry
         u0, sigma0 = consolidation.initial_state(case, pos, material, kind)
     s0 = r0 = p0 = None
+    pressure0 = np.zeros(n)
     if elastoplastic.active(case):  # the geostatic (K0) stress state of the elasto-plastic materials
         # the initial state uses no neighbour radius: re and n0 (1.0 here) serve the step only
-        s0, r0, p0 = elastoplastic.ElastoPlastic(case, 1.0, 1.0).initial_state(pos, material, kind, u0)
+        model = elastoplastic.ElastoPlastic(case, 1.0, 1.0)
+        s0, r0, p0 = model.initial_state(pos, material, kind, u0)
+        pressure0 = model.initial_pressure(pos, material, kind, p0, u0)  # the state's mean total stress
     return Particles(
         position=pos,
         velocity=velocity,
-        pressure=np.zeros(n),
+        pressure=pressure0,
         number_density=np.zeros(n),
         material=material,
         kind=kind,

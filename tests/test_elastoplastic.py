@@ -108,6 +108,46 @@ def test_initial_state_is_k0(at_rest_coarse):
     assert np.all(p.yield_ratio[sand] == 1.0)  # inside the yield: (1 - K0)/(1 + K0) = 0.4 < sin 30 deg
 
 
+def test_initial_pressure_holds_the_initial_state(at_rest_coarse):
+    """The pressure at t = 0 is the initial state's mean total stress, P = p' - rho g l0 / 2 (the pressure equation's
+    P = 0 at the surface particles' centres, elastoplastic.ElastoPlastic.initial_pressure), not 0."""
+    case, p = at_rest_coarse
+    sand = (p.material == 0) & (p.kind == FLUID)
+    expected = np.maximum(p.effective_pressure[sand] - 0.5 * 1600.0 * 9.81 * 0.02, 0.0)
+    assert np.allclose(p.pressure[sand], expected, rtol=1e-12)
+    deep = p.position[sand, 1] < 0.1
+    assert np.all(p.pressure[sand][deep] > 0.5 * 1600.0 * 9.81 * (0.2 - p.position[sand, 1][deep]))
+    assert np.all(p.pressure[~sand] == 0.0)
+
+
+@pytest.mark.parametrize("initial", ["k0", "slope"])
+def test_initial_state_on_an_incline(at_rest_coarse, initial):
+    """On a floor tilted by theta (gravity g (sin theta, -cos theta)) the initial state is an infinite layer's
+    equilibrium: sigma'_n = rho g cos(theta) depth, the shear s_xy = tan(theta) sigma'_n that
+    d s_xy / dy + rho g_x = 0 asks for; "k0" puts K0 sigma'_n along the floor, "slope" K = 1 + 2 tan^2(theta), whose
+    Mohr circle has sqrt(J2) / p' = sin(theta) (the least-mobilised state: inside the yield for theta < phi = 30
+    deg, on it above)."""
+    for angle, inside in ((25.0, initial == "slope"), (33.0, False)):
+        th = math.radians(angle)
+        case = load_case(AT_REST, ["particles.spacing=0.02", f"physics.gravity=[{9.81 * math.sin(th)}, "
+                                   f"{-9.81 * math.cos(th)}]", f'materials.sand.rheology.initial_stress="{initial}"'])
+        p = build_particles(case)
+        sand = (p.material == 0) & (p.kind == FLUID)
+        depth = 0.2 - p.position[sand, 1]
+        s, pe = p.stress[sand], p.effective_pressure[sand]
+        ratio = p.yield_ratio[sand]
+        if inside:
+            sv, sh = pe - s[:, 1, 1], pe - s[:, 0, 0]
+            assert np.allclose(sv, 1600.0 * 9.81 * math.cos(th) * depth, rtol=1e-12)
+            assert np.allclose(s[:, 0, 1], math.tan(th) * sv, rtol=1e-12)
+            assert np.allclose(sh / sv, 1.0 + 2.0 * math.tan(th) ** 2, rtol=1e-12)
+            q = np.sqrt(0.5 * np.einsum("nij,nij->n", s, s))
+            assert np.allclose(q / pe, math.sin(th), rtol=1e-12)
+            assert np.all(ratio == 1.0)
+        else:  # k0 at 25 deg: sqrt((1 - K0)^2 / 4 + tan^2) / ((1 + K0) / 2) = 0.67 > sin 30; both at 33 deg
+            assert np.all(ratio < 1.0)
+
+
 def test_stress_divergence_of_a_linear_field(at_rest_coarse):
     """div s exact for a linear field at every sand particle away from the free surface, also beside the walls
     (which hold the stress of the sand next to them: mps_cli/rheology/elastoplastic.py, wall_stress)."""

@@ -145,6 +145,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "shear_rate_filter": Key("float", 0.0, non_negative, unit="s",
                                  doc="yield-stress and granular materials: time constant of the low-pass filter of the "
                                      "velocity whose shear rate the yield or friction law uses (0: off)"),
+        "wall_viscosity": Key("choice", "neighbours", choices=("neighbours", "particle"),
+                              doc="yield-stress and granular materials: the viscosity a wall particle pairs with in "
+                                  "the viscous solve: the harmonic mean of its fluid neighbours' (a plug above a "
+                                  "sheared layer is not glued to the wall through it) or the fluid particle's own, "
+                                  "as for a Newtonian fluid (the plug caps a towed pile drags along; "
+                                  "docs/validation/spheric-test6.md, \"A pile in a Bingham fluid\")"),
     },
     "output": {
         "vtu": Key("bool", True, doc="write a VTU file per snapshot and a PVD series (ParaView); false: HDF5 only "
@@ -258,9 +264,12 @@ RHEOLOGY_KEYS = {
     "pressure_filter": Key("float", 0.03, non_negative, unit="s", doc="elastoplastic: T_p, the yield takes p' "
                            "low-pass filtered along the particle's path over ~T_p (the MPS pressure jumps from step to "
                            "step; rheology/elastoplastic.py); 0: the step's p'"),
-    "initial_stress": Key("choice", "k0", choices=("k0", "isotropic"),
+    "initial_stress": Key("choice", "k0", choices=("k0", "slope", "isotropic"),
                           doc="elastoplastic: the stress at t = 0, the geostatic K0 = nu / (1 - nu) state of a "
-                              "deposit (the K0 procedure) or isotropic (s = 0)"),
+                              "deposit (the K0 procedure; on a tilted floor with the shear that gravity's "
+                              "down-slope part calls for), slope (an infinite layer's least-mobilised state: "
+                              "K = 1 + 2 tan^2 theta along the floor, sqrt(J2) / p' = sin theta; it holds every "
+                              "theta below phi) or isotropic (s = 0)"),
 }
 LIQUEFIED_ONLY = ("consolidation_coefficient", "initial_pore_pressure_ratio", "initial_pore_pressure",
                   "overburden_response")

@@ -281,6 +281,9 @@ class SolverConfig:
     # yield-stress materials: time constant (s) of the Lagrangian low-pass filter of the velocity that the shear rate
     # of the yield-stress law is taken from (rheology/); 0: the instantaneous velocity
     shear_rate_filter: float = 0.0
+    # yield-stress materials: the walls' viscosity in the viscous pairs, "neighbours" (rheology.wall_viscosity) or
+    # "particle" (the fluid particle's own)
+    wall_viscosity: str = "neighbours"
     neighbor_skin: float = 0.3  # x l0, margin of the neighbour lists (rebuilt when a particle moved half of it)
 
 

@@ -65,7 +65,15 @@ dt / T_p of itself; a deposit's effective stress, which changes over the time of
 Initial state (``initial_stress``): "k0" (default) is the geostatic state of a deposit compressed one-dimensionally
 under its own weight before t = 0, sigma'_h = K0 sigma'_v with K0 = nu / (1 - nu) (linear elasticity under lateral
 confinement), sigma'_v the buoyant (wet) or full (dry) overburden less u_e0 (consolidation.overburden_stress);
-"isotropic" starts from s = 0. The incompressible mixture cannot build the K0 state itself: with no volume change,
+"isotropic" starts from s = 0. On a tilted floor (gravity with a component g_a along the floor, the lattice's
+first axes; the incline of docs/validation/elastoplastic.md) sigma'_n takes the normal weight |g_n| and the state
+carries the shear sigma_an = tan(theta_a) sigma'_n that the equilibrium of an infinite layer calls for
+(d sigma_an / dn + rho' g_a = 0, tan(theta_a) = g_a / |g_n|). "slope" is that layer's least-mobilised state: the
+floor-parallel normal stress K sigma'_n with K = 1 + 2 tan^2(theta) (in 2D the K that minimises Mohr's circle's
+radius over its centre, which is then sin(theta)), so the layer starts inside the yield for every theta < phi and on
+it above: the classical infinite-slope limit theta = phi. On a level floor it is isotropic. A K0 state on an incline
+lies outside the yield already at phi - 3 deg (the beads: K0 = 0.43, sqrt(J2) / p' = 0.60 at 17.9 deg against
+sin(phi) = 0.36), so such a layer must flow to a state it can hold before it can stand. The incompressible mixture cannot build the K0 state itself: with no volume change,
 gravity loading leaves s = 0, the K0 of an incompressible solid (nu = 1/2, K0 = 1). This is the "K0 procedure" of
 geotechnical finite-element codes.
 
@@ -297,6 +305,8 @@ class ElastoPlastic:
         self.constrained_modulus = 2.0 * self.shear_modulus * (1.0 - nu_p) / (1.0 - 2.0 * nu_p)  # E_oed, Pa
         self.pressure_filter = per(lambda x: x.pressure_filter)  # s, T_p (0: off)
         self.isotropic = np.array([x is not None and x.initial_stress == "isotropic" for x in r])
+        self.slope = np.array([x is not None and x.initial_stress == "slope" for x in r])
+        self.gravity = np.array(case.gravity, dtype=np.float64)  # m/s^2
 
     def selected(self, material, kind) -> np.ndarray:
         """(n,) bool: the fluid particles of the elasto-plastic materials."""
@@ -304,27 +314,61 @@ class ElastoPlastic:
 
     # ---------------------------------------------------------------- state at t = 0
     def initial_state(self, pos, material, kind, pore_pressure=None):
-        """(s (n, dim, dim) Pa, ratio (n,), p' (n,) Pa) at t = 0: the K0 state of the module docstring (or s = 0 for
-        initial_stress = "isotropic"), returned to the yield surface where K0 lies outside it."""
+        """(s (n, dim, dim) Pa, ratio (n,), p' (n,) Pa) at t = 0: the state of ``initial_stress`` (module docstring,
+        "Initial state"), returned to the yield surface where it lies outside it."""
         n, dim = pos.shape
         wet_w = np.where(self.wet, PORE_WATER_DENSITY, 0.0)
-        weight_ = (self.rho - wet_w) * self.g  # N/m^3
-        sv = overburden_stress(pos, material, kind, self.ep, weight_, self.l0)
+        g_n = abs(self.gravity[dim - 1])  # the weight normal to the floor (the lattice's last axis), m/s^2
+        tan = self.gravity[: dim - 1] / max(g_n, 1e-300)  # (dim - 1,) g_a / |g_n|: tan(theta) of a tilted floor
+        weight_ = (self.rho - wet_w) * g_n  # N/m^3
+        sv = overburden_stress(pos, material, kind, self.ep, weight_, self.l0)  # sigma'_n, Pa
         if pore_pressure is not None:
             k = np.maximum(material, 0)
             sv = np.where(self.wet[k], np.maximum(sv - pore_pressure, 0.0), sv)
         k = np.maximum(material, 0)
         sel = (material >= 0) & (kind == FLUID) & self.ep[k]
-        sh = self.k0[k] * sv
-        diff = np.where(sel & ~self.isotropic[k], sv - sh, 0.0)  # sigma'_v - sigma'_h >= 0
-        s = np.zeros((n, dim, dim))
+        sv = np.where(sel, sv, 0.0)
+        # the effective stress (compression positive): sigma'_nn = sigma'_n; the shear on the floor-parallel plane
+        # that gravity's tangential part calls for (equilibrium of an infinite layer, d sigma_an / dn = rho' g_a);
+        # the floor-parallel normal stresses K sigma'_n
+        sig = np.zeros((n, dim, dim))
+        sig[:, dim - 1, dim - 1] = sv
         for a in range(dim - 1):
-            s[:, a, a] = diff / dim
-        s[:, dim - 1, dim - 1] = -diff * (dim - 1) / dim
-        p_eff = np.where(sel, (sv + (dim - 1) * sh) / dim, 0.0)
+            sig[:, a, dim - 1] = sig[:, dim - 1, a] = -tan[a] * sv
+            for b in range(dim - 1):
+                lateral = np.where(self.slope[k], (1.0 if a == b else 0.0) + 2.0 * tan[a] * tan[b],
+                                   self.k0[k] if a == b else 0.0)
+                sig[:, a, b] = lateral * sv
+        p_eff = np.where(sel, np.trace(sig, axis1=1, axis2=2) / dim, 0.0)
+        s = -(sig - p_eff[:, None, None] * np.eye(dim)[None])  # the deviatoric part of sigma = -sigma'
+        s[self.isotropic[k] | ~sel] = 0.0
         s, ratio, _, _ = return_map(s, p_eff, kind, material, self.ep, self.shear_modulus, self.sin_phi,
                                     self.cohesion_term, self.tension, self.sin_psi)
         return s, ratio, p_eff
+
+    def initial_pressure(self, pos, material, kind, p_eff, pore_pressure=None) -> np.ndarray:
+        """(n,) Pa: the pressure at t = 0 that holds the initial state in equilibrium, P = p' - rho_top |g_n| l0 / 2
+        + p_w + u_e at the elasto-plastic particles (the inverse of :meth:`effective_pressure`; p_w and u_e for wet
+        sand), rho |g_n| d at the other fluid particles (d the depth below the surface of their material in their
+        column, the pressure equation's P = 0 at the surface particles' centres), 0 elsewhere; at least 0.
+
+        Why: with P = 0 at t = 0 the first steps' viscous solve (solver.viscous_pressure = "previous" takes the last
+        step's pressure gradient) meets the whole weight with the elastic increment alone, while the pressure
+        builds up over some ten steps. On the incline in its infinite-slope state (17.9 deg, inside the yield at 86%
+        of it) p' fell by 5-12% and s grew until every grain was on the yield surface within two steps, and the
+        layer flowed (docs/validation/elastoplastic.md, "Incline")."""
+        n, dim = pos.shape
+        g_n = abs(self.gravity[dim - 1])
+        k = np.maximum(material, 0)
+        fluid = (material >= 0) & (kind == FLUID)
+        sel = fluid & self.ep[k]
+        others = np.array([not e for e in self.ep])
+        d_other = overburden_stress(pos, material, kind, others, self.rho * g_n, self.l0) - 0.5 * self.l0 * self.rho[k] * g_n
+        p_w = np.where(self.wet[k], PORE_WATER_DENSITY * g_n * np.maximum(self.level[k] - pos[:, dim - 1], 0.0), 0.0)
+        u_e = pore_pressure if pore_pressure is not None else np.zeros(n)
+        ep_p = p_eff - 0.5 * self.rho[k] * g_n * self.l0 + p_w + np.where(self.wet[k], u_e, 0.0)
+        out = np.where(sel, ep_p, np.where(fluid, d_other, 0.0))
+        return np.maximum(out, 0.0)
 
     # ---------------------------------------------------------------- the step
     def viscosity(self, material, kind, ratio, dt) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,7 @@ class Rheology:
         self.l0 = case.spacing  # m
         self.re, self.n0 = re, n0  # gradient radius (m) and its full-lattice number density
         self.re_lap = re_lap  # Laplacian radius (m): the walls' viscosity
+        self.walls_own = case.solver.wall_viscosity == "particle"  # walls pair with the fluid particle's own nu
         self.model = np.array([GRANULAR if m.rheology.granular else BINGHAM if m.rheology.yields else 0 for m in mats],
                               dtype=np.int64)
         r = [m.rheology for m in mats]
@@ -121,6 +122,8 @@ class Rheology:
                                  self.m, self.nu_max, tau_p / self.rho[k], strain, self.gamma_c)
         if self.granular:
             nu = self._granular(pos, kind, material, nu, start, index, pressure, pore_pressure, volume_fraction, surface)
+        if self.walls_own:  # a wall with no viscosity of its own pairs with nu_i (viscous.py)
+            return np.where(kind == FLUID, nu, 0.0)
         return wall_viscosity(pos, kind, nu, lap_start, lap_index, self.re_lap)
 
     def granular_stress(self, pos, kind, material, start, index, pressure) -> np.ndarray:

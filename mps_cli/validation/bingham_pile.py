@@ -28,19 +28,32 @@ REFERENCE = Path(__file__).resolve().parents[1] / "data" / "obstacle_and_spreadi
 # the 10% of the project's force validations (SPHERIC Test 6's target); the correlation, as quoted, is not known
 # to better than that (its header: to be verified against the paper)
 TOKPAVI_REL = 0.10
-PARTICLE = 'solver.viscosity_average="particle"'  # nu_i lap u, the default until the harmonic pair viscosity
-# run name -> (Bingham number, overrides of cases/bingham_pile.toml: yield_stress = Bi x 1 Pa, mu_p U / D = 1 Pa)
+D, U = 0.1, 0.01  # m, m/s: the case's pile and speed
+
+
+def split_step(bi: float, d_over_l0: float) -> float:
+    """s: the case's step rule, dt = min(0.0025 s, 0.025 D / (U Bi)) (10 / (D / l0))^2. The split step's error in the
+    force grows with dt nu_eff / l0^2 (docs/validation/spheric-test6.md, "What sets the force: the time step"):
+    Bi = 100, D/10 read -55 / -35 / -15% at 0.01 / 0.005 / 0.0025 s and no better below; Bi = 1000 needs ten
+    times less, and D/20 four times less than D/10."""
+    return min(0.0025, 0.025 * D / (U * bi)) * (10.0 / d_over_l0) ** 2
+
+
+def _run(bi: float, d_over_l0: int) -> tuple:
+    """Overrides of cases/bingham_pile.toml for Bi (yield_stress = Bi x 1 Pa) at D / l0, at the step rule."""
+    return (f"particles.spacing={D / d_over_l0:g}", f"materials.clay.rheology.yield_stress={bi:g}",
+            f"time.step={split_step(bi, d_over_l0):g}")
+
+
+# run name -> (Bingham number, overrides of cases/bingham_pile.toml)
 RUNS = {
-    "bi10_d10_particle": (10, ("particles.spacing=0.01", "materials.clay.rheology.yield_stress=10", PARTICLE)),
-    "bi10_d10": (10, ("particles.spacing=0.01", "materials.clay.rheology.yield_stress=10")),
-    "bi100_d10": (100, ("particles.spacing=0.01",)),
-    "bi100_d20": (100, ()),  # the case
-    "bi1000_d10": (1000, ("particles.spacing=0.01", "materials.clay.rheology.yield_stress=1000")),
+    "bi10_d10": (10, _run(10, 10)),
+    "bi100_d10": (100, _run(100, 10)),
+    # the case, to 3 s (the full 6 s would take 20 min here): the mean over [1.5, 3] s, the pile moved 0.3 D
+    "bi100_d20": (100, (*_run(100, 20), "time.end_time=3")),
+    "bi1000_d10": (1000, _run(1000, 10)),
 }
-# quick: Bi = 10 at D/10 with the per-particle viscosity, the one set-up that meets the correlation now (-2.4%); the
-# default harmonic pair viscosity gives -23% there, and Bi = 100 and 1000 miss it with either (issue 40): the full
-# tier checks those against the same target
-TIER_RUNS = {"quick": ("bi10_d10_particle",), "full": tuple(RUNS)}
+TIER_RUNS = {"quick": ("bi10_d10",), "full": tuple(RUNS)}
 
 
 def reference() -> dict:
@@ -107,10 +120,9 @@ def report(run_dirs) -> str:
 
 @register("bingham_pile", checks="force on a pile towed through a Bingham fluid, creeping flow",
           source="Tokpavi, Magnin & Jay 2008 (correlation); Randolph & Houlsby 1984 (plastic limit)",
-          tolerance="F / (tau_y D) within 10% of Tokpavi et al.; quick: Bi = 10 (per-particle viscosity); "
-                    "full: Bi = 10, 100, 1000",
-          minutes={"quick": 0.8, "full": 20.0},  # full: measured 46 + 35 + 79 + 52 s, and the case (D/20) 727 s on the
-          #                                         page (an estimate: not rerun with the harmonic viscosity)
+          tolerance="F / (tau_y D) within 10% of Tokpavi et al.; quick: Bi = 10 at D/10; full: Bi = 10, 100, 1000 "
+                    "at D/10 and Bi = 100 at D/20, each at the case's step rule",
+          minutes={"quick": 1.3, "full": 26.0},
           docs="docs/validation/spheric-test6.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.simulation import SimulationFailed
@@ -120,12 +132,10 @@ def run(tier: str, out: Path) -> list[Check]:
         bi, overrides = RUNS[name]
         try:
             r = measure(run_case_file("bingham_pile.toml", out / name, (*overrides, "output.vtu=false")))
-        except SimulationFailed as exc:  # Bi = 1000 blew up at t = 3.0 s (the page): a failed row, the others go on
+        except SimulationFailed as exc:  # a failed row, the others go on
             r = {"run": name, "Bi": bi, "failed": f"stopped at t = {exc.time:.2f} s"}
-        r["viscosity"] = "per-particle" if PARTICLE in overrides else "harmonic (the default)"
         rows.append(r)
-        label = (f"F / (tau_y D), Bi = {bi:g}, {name.split('_')[1].replace('d', 'D/')}"
-                 + (", per-particle viscosity" if PARTICLE in overrides else ""))
+        label = f"F / (tau_y D), Bi = {bi:g}, {name.split('_')[1].replace('d', 'D/')}"
         checks.append(Check.relative(label, r.get("total", float("nan")), tokpavi(bi), TOKPAVI_REL))
     (out / "bingham_pile_table.md").write_text(table(rows) + "\n")
     _plot(rows, out / "bingham_pile.png")
@@ -143,9 +153,8 @@ def _plot(rows: list[dict], path: Path) -> None:
                label="Randolph & Houlsby (1984), rough pile")
     for r in rows:
         if "total" in r:
-            ax.plot(r["Bi"], r["total"], "o" if r["D_over_l0"] < 15 else "s",
-                    color="C2" if r.get("viscosity", "").startswith("per") else "C0",
-                    label=f"mps-cli, D/l0 = {r['D_over_l0']:.0f}, {r.get('viscosity', '')} viscosity")
+            ax.plot(r["Bi"], r["total"], "o" if r["D_over_l0"] < 15 else "s", color="C0" if r["D_over_l0"] < 15 else "C1",
+                    label=f"mps-cli, D/l0 = {r['D_over_l0']:.0f}")
     h, lab = ax.get_legend_handles_labels()
     keep = dict(zip(lab, h))
     ax.legend(keep.values(), keep.keys(), fontsize=8)
