@@ -25,6 +25,8 @@
 #                hamada1998_3d_profiles.png
 #   column       mps validate yeh_petroff --tier full (the dam break onto a column, l0 = 0.03 and 0.02 m) ->
 #                yeh_petroff_force.png, yeh_petroff_table.txt
+#   bingham      mps validate bingham_pile --tier full (a pile towed through a Bingham soil, Bi = 10, 100, 1000;
+#                about 26 min on one core) -> bingham_pile.png, bingham_pile_table.txt
 #   models       mps validate models --tier full: the four sand models on hamada1998 (about 1.5 h on 2 cores) ->
 #                hamada1998_models_{displacement,profile}.png, hamada1998_models_table.txt
 #   piles        mps validate piles_3d --tier full (with and without the piles; about 35 min on 2 cores) ->
@@ -54,12 +56,13 @@
 # FIGURE hamada1998_piles_displacement.png
 # FIGURE hamada1998_3d_profiles.png
 # FIGURE yeh_petroff_force.png
+# FIGURE bingham_pile.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MPS=${MPS:-mps}
 PY=${PYTHON:-python}
 RUNS=${1:-runs/figures}
-ONLY=${ONLY:-dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d column models piles}
+ONLY=${ONLY:-dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d column bingham models piles}
 FIG=docs/figures
 TIMES=$FIG/make_figures_times.txt
 mkdir -p "$RUNS" "$FIG"
@@ -133,6 +136,13 @@ if want column; then
   cp "$RUNS/validate/yeh_petroff/"{yeh_petroff_force.png,yeh_petroff_table.txt} "$FIG/"
   stamp column "$t0"
 fi
+if want bingham; then
+  t0=$(date +%s)
+  "$MPS" validate bingham_pile --tier full --out "$RUNS/validate" -q || true
+  cp "$RUNS/validate/bingham_pile/bingham_pile.png" "$FIG/"
+  cp "$RUNS/validate/bingham_pile/bingham_pile_table.md" "$FIG/bingham_pile_table.txt"
+  stamp bingham "$t0"
+fi
 if want models; then
   t0=$(date +%s)
   "$MPS" validate models --tier full --out "$RUNS/validate" -q || true
@@ -152,7 +162,7 @@ if [[ -d "$RUNS/validate" ]]; then  # the benchmarks' records, and the pages' ta
   "$PY" -m mps_cli.validation.records --record "$RUNS/validate"
 fi
 stamp "all ($ONLY)" "$t_all"
-if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d column models piles" ]]; then
+if [[ "$ONLY" == "dambreak hamada1998 liquefied sweep convergence spheric spheric3d three_d column bingham models piles" ]]; then
   { echo "# scripts/make_figures.sh on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%d)"; cat "$RUNS/times.txt"; } > "$TIMES"
 fi
 echo "figures in $FIG/ (runs in $RUNS/)"

@@ -75,7 +75,8 @@ it above: the classical infinite-slope limit theta = phi. On a level floor it is
 lies outside the yield already at phi - 3 deg (the beads: K0 = 0.43, sqrt(J2) / p' = 0.60 at 17.9 deg against
 sin(phi) = 0.36), so such a layer must flow to a state it can hold before it can stand. The incompressible mixture cannot build the K0 state itself: with no volume change,
 gravity loading leaves s = 0, the K0 of an incompressible solid (nu = 1/2, K0 = 1). This is the "K0 procedure" of
-geotechnical finite-element codes.
+geotechnical finite-element codes. The pressure at t = 0 is the initial state's mean total stress
+(:meth:`ElastoPlastic.initial_pressure`), so that the first step starts in equilibrium.
 
 Kernels take arrays and scalars only (per-material parameters as arrays indexed by the particle's material) and
 write only their own particle; one code path for 2D and 3D (tensors of dimension x dimension).

@@ -122,7 +122,7 @@ def report(run_dirs) -> str:
           source="Tokpavi, Magnin & Jay 2008 (correlation); Randolph & Houlsby 1984 (plastic limit)",
           tolerance="F / (tau_y D) within 10% of Tokpavi et al.; quick: Bi = 10 at D/10; full: Bi = 10, 100, 1000 "
                     "at D/10 and Bi = 100 at D/20, each at the case's step rule",
-          minutes={"quick": 1.3, "full": 26.0},
+          minutes={"quick": 1.5, "full": 29.0},  # measured 86 s; 1,752 s on one thread beside other runs
           docs="docs/validation/spheric-test6.md")
 def run(tier: str, out: Path) -> list[Check]:
     from mps_cli.simulation import SimulationFailed

@@ -34,10 +34,12 @@ RESOLUTION = {"quick": {"l0": 0.005, "rows": 6, "end_time": 1.5}, "full": {"l0":
 
 
 def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 0.4, end_time: float = 2.5,
-              overrides: list[str] | None = None, newtonian: float | None = None, case_file: str | Path = CASE):
+              overrides: list[str] | None = None, newtonian: float | None = None, case_file: str | Path = CASE,
+              toe_wall: bool = False):
     """The bead layer `rows` spacings deep and `length` m long on a floor tilted by `angle` (deg), in a tank 1.75
-    `length` long (the toe free), to `end_time` s; `newtonian` (m^2/s): a Newtonian layer of that viscosity
-    instead of the beads' mu(I) (the same density and implicit viscous solve)."""
+    `length` long (the toe free; `toe_wall`: the tank ends at the toe, a wall holds it), to `end_time` s;
+    `newtonian` (m^2/s): a Newtonian layer of that viscosity instead of the beads' mu(I) (the same density and
+    implicit viscous solve)."""
     from mps_cli.case import apply_overrides, load_raw, parse_case
 
     path = Path(case_file) if Path(case_file).is_file() else case_path(str(case_file))
@@ -50,7 +52,7 @@ def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 
     raw["physics"]["gravity"] = [9.81 * math.sin(th), -9.81 * math.cos(th)]
     raw["particles"]["spacing"] = l0
     raw["fluid"][0]["max"] = [length, rows * l0]
-    raw["tank"]["max"] = [1.75 * length, 2 * rows * l0]
+    raw["tank"]["max"] = [(1.0 if toe_wall else 1.75) * length, 2 * rows * l0]
     raw["time"]["end_time"] = end_time
     raw["time"]["output_interval"] = 0.1
     raw["postprocess"]["boundary_a"] = length
@@ -60,7 +62,8 @@ def make_case(angle: float, l0: float = 0.0025, rows: int = 12, length: float = 
 
 
 def measure(angle: float, overrides: list[str] | None = None, end_time: float = 2.5, l0: float = 0.0025,
-            rows: int = 12, length: float = 0.4, newtonian: float | None = None, case_file: str | Path = CASE) -> dict:
+            rows: int = 12, length: float = 0.4, newtonian: float | None = None, case_file: str | Path = CASE,
+            toe_wall: bool = False) -> dict:
     """Run one layer in memory: times (s), the mid part's p99 mean speed over 1 s (m/s) per snapshot, its mean
     down-slope speed over the last 1 s by row (m/s, bottom row first), the lower half's pressure / overburden per
     snapshot, the friction angle (deg; None for a Newtonian layer) and the final positions of the mid part (m)."""
@@ -70,7 +73,7 @@ def measure(angle: float, overrides: list[str] | None = None, end_time: float = 
     from mps_cli.postprocess.front import window_back
     from mps_cli.simulation import Simulation
 
-    case = make_case(angle, l0, rows, length, end_time, overrides, newtonian, case_file)
+    case = make_case(angle, l0, rows, length, end_time, overrides, newtonian, case_file, toe_wall)
     p = build_particles(case)
     grains = np.flatnonzero(p.kind == FLUID)
     x0 = p.position[grains].copy()
