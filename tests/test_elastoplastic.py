@@ -296,3 +296,16 @@ def test_a_k0_state_outside_the_yield_is_warned():
     assert not load_case(ROOT / "cases" / "elastoplastic_collapse.toml",
                          ["materials.beads.rheology.poisson_ratio=0.33"]).warnings
     assert not load_case(AT_REST).warnings
+
+
+def test_incline_layer_toe_free_or_held():
+    """The incline benchmark's layer (validation/granular_incline.make_case): the tilted gravity, the layer's extent,
+    and the toe free (the tank 1.75 times the layer's length) or held by the tank's wall (toe_wall)."""
+    from mps_cli.validation.granular_incline import make_case
+
+    free = make_case(17.9, l0=0.005, rows=6, end_time=0.1, case_file="elastoplastic_collapse.toml")
+    held = make_case(17.9, l0=0.005, rows=6, end_time=0.1, case_file="elastoplastic_collapse.toml", toe_wall=True)
+    th = math.radians(17.9)
+    assert np.allclose(free.gravity, [9.81 * math.sin(th), -9.81 * math.cos(th)])
+    assert math.isclose(free.tank.max[0], 0.7) and math.isclose(held.tank.max[0], 0.4)
+    assert math.isclose(held.blocks[0].max[0], held.tank.max[0])
