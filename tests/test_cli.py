@@ -83,6 +83,18 @@ def test_info_lists_a_liquefied_material():
     assert "liquefied: c_v = 0.001 m^2/s" in res.output
 
 
+def test_info_names_the_wall_viscosity_rule():
+    """The Bingham pile case pairs its walls with each particle's own viscosity; mps info says so, and not by
+    default."""
+    res = CliRunner().invoke(main, ["info", str(CASES / "bingham_pile.toml"), "--set", "particles.spacing=0.02"])
+    assert res.exit_code == 0, res.output
+    assert 'solver.wall_viscosity = "particle"' in res.output
+    res = CliRunner().invoke(main, ["info", str(CASES / "bingham_pile.toml"), "--set", "particles.spacing=0.02",
+                                    "--set", 'solver.wall_viscosity="neighbours"'])
+    assert res.exit_code == 0, res.output
+    assert "wall_viscosity" not in res.output
+
+
 def test_version_is_one_number_everywhere():
     """`mps --version`, the package, pyproject.toml and CITATION.cff name the same version."""
     import re
