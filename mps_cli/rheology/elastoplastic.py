@@ -348,9 +348,10 @@ class ElastoPlastic:
         return s, ratio, p_eff
 
     def initial_pressure(self, pos, material, kind, p_eff, pore_pressure=None) -> np.ndarray:
-        """(n,) Pa: the pressure at t = 0 that holds the initial state in equilibrium, P = p' - rho_top |g_n| l0 / 2
-        + p_w + u_e at the elasto-plastic particles (the inverse of :meth:`effective_pressure`; p_w and u_e for wet
-        sand), rho |g_n| d at the other fluid particles (d the depth below the surface of their material in their
+        """(n,) Pa: the pressure at t = 0 that holds the initial state in equilibrium, P = p' - rho |g_n| l0 / 2
+        + p_w + u_e at the elasto-plastic particles (nearly the inverse of :meth:`effective_pressure`, which adds back
+        the top particle's rho_top |g| l0 / 2: rho here is the sand's own, (rho - rho_w) |g| l0 / 2 = 44 Pa more for
+        sand under water at l0 = 1 cm; p_w and u_e for wet sand), rho |g_n| d at the other fluid particles (d the depth below the surface of their material in their
         column, the pressure equation's P = 0 at the surface particles' centres), 0 elsewhere; at least 0.
 
         Why: with P = 0 at t = 0 the first steps' viscous solve (solver.viscous_pressure = "previous" takes the last
