@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
+from .rheology import rate as rheology_rate
 from .rheology.elastoplastic import coefficient_at_rest
 from .operators import DUMMY, FLUID, WALL
 from .particles import build_particles, reference_speed
@@ -167,9 +168,8 @@ def case_info(case: Case) -> str:
             lines.append(f"    bingham: tau_y = {r.yield_stress:g} Pa, nu_p = {r.plastic_viscosity:g} m^2/s, m = "
                          f"{r.regularization:g} s, nu_eff <= {min(r.max_viscosity, r.plastic_viscosity + r.yield_stress * r.regularization / m.density):.3g} "
                          f"m^2/s (implicit viscous solve)")
-        if (r.model == "bingham" or r.granular or (r.liquefied and r.friction_angle is not None)) \
-                and case.solver.wall_viscosity == "particle":
-            lines.append("    walls pair with each particle's own viscosity (solver.wall_viscosity = \"particle\")")
+    if case.solver.wall_viscosity == "particle" and rheology_rate.active(case):  # the rule's only reader: rate.py
+        lines.append("  walls pair with each particle's own viscosity (solver.wall_viscosity = \"particle\")")
     tank = p.body < 0
     lines.append(f"  wall (pressure) {int(np.count_nonzero((p.kind == WALL) & tank)):8d}  ({case.tank.pressure_rows} row(s))")
     lines.append(f"  wall (dummy)    {int(np.count_nonzero((p.kind == DUMMY) & tank)):8d}  ({case.tank.wall_rows - case.tank.pressure_rows} row(s))")

@@ -73,10 +73,11 @@ floor-parallel normal stress K sigma'_n with K = 1 + 2 tan^2(theta) (in 2D the K
 radius over its centre, which is then sin(theta)), so the layer starts inside the yield for every theta < phi and on
 it above: the classical infinite-slope limit theta = phi. On a level floor it is isotropic. A K0 state on an incline
 lies outside the yield already at phi - 3 deg (the beads: K0 = 0.43, sqrt(J2) / p' = 0.60 at 17.9 deg against
-sin(phi) = 0.36), so such a layer must flow to a state it can hold before it can stand. The incompressible mixture cannot build the K0 state itself: with no volume change,
-gravity loading leaves s = 0, the K0 of an incompressible solid (nu = 1/2, K0 = 1). This is the "K0 procedure" of
-geotechnical finite-element codes. The pressure at t = 0 is the initial state's mean total stress
-(:meth:`ElastoPlastic.initial_pressure`), so that the first step starts in equilibrium.
+sin(phi) = 0.36), so such a layer must flow to a state it can hold before it can stand. The incompressible mixture
+cannot build the K0 state itself: with no volume change, gravity loading leaves s = 0, the K0 of an incompressible
+solid (nu = 1/2, K0 = 1). This is the "K0 procedure" of geotechnical finite-element codes. The pressure at t = 0 is
+the initial state's mean total stress (:meth:`ElastoPlastic.initial_pressure`), so that the first step starts in
+equilibrium.
 
 Kernels take arrays and scalars only (per-material parameters as arrays indexed by the particle's material) and
 write only their own particle; one code path for 2D and 3D (tensors of dimension x dimension).
@@ -351,8 +352,9 @@ class ElastoPlastic:
         """(n,) Pa: the pressure at t = 0 that holds the initial state in equilibrium, P = p' - rho |g_n| l0 / 2
         + p_w + u_e at the elasto-plastic particles (nearly the inverse of :meth:`effective_pressure`, which adds back
         the top particle's rho_top |g| l0 / 2: rho here is the sand's own, (rho - rho_w) |g| l0 / 2 = 44 Pa more for
-        sand under water at l0 = 1 cm; p_w and u_e for wet sand), rho |g_n| d at the other fluid particles (d the depth below the surface of their material in their
-        column, the pressure equation's P = 0 at the surface particles' centres), 0 elsewhere; at least 0.
+        sand under water at l0 = 1 cm; p_w and u_e for wet sand), rho |g_n| d at the other fluid particles (d the
+        depth below the surface of their material in their column, the pressure equation's P = 0 at the surface
+        particles' centres), 0 elsewhere; at least 0.
 
         Why: with P = 0 at t = 0 the first steps' viscous solve (solver.viscous_pressure = "previous" takes the last
         step's pressure gradient) meets the whole weight with the elastic increment alone, while the pressure
@@ -364,8 +366,9 @@ class ElastoPlastic:
         k = np.maximum(material, 0)
         fluid = (material >= 0) & (kind == FLUID)
         sel = fluid & self.ep[k]
-        others = np.array([not e for e in self.ep])
-        d_other = overburden_stress(pos, material, kind, others, self.rho * g_n, self.l0) - 0.5 * self.l0 * self.rho[k] * g_n
+        # rho g (depth + l0 / 2) of overburden_stress less the half spacing: P = 0 at the surface particles' centres
+        d_other = (overburden_stress(pos, material, kind, ~self.ep, self.rho * g_n, self.l0)
+                   - 0.5 * self.l0 * self.rho[k] * g_n)
         p_w = np.where(self.wet[k], PORE_WATER_DENSITY * g_n * np.maximum(self.level[k] - pos[:, dim - 1], 0.0), 0.0)
         u_e = pore_pressure if pore_pressure is not None else np.zeros(n)
         ep_p = p_eff - 0.5 * self.rho[k] * g_n * self.l0 + p_w + np.where(self.wet[k], u_e, 0.0)

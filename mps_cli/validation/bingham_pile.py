@@ -153,7 +153,8 @@ def _plot(rows: list[dict], path: Path) -> None:
                label="Randolph & Houlsby (1984), rough pile")
     for r in rows:
         if "total" in r:
-            ax.plot(r["Bi"], r["total"], "o" if r["D_over_l0"] < 15 else "s", color="C0" if r["D_over_l0"] < 15 else "C1",
+            coarse = r["D_over_l0"] < 15
+            ax.plot(r["Bi"], r["total"], "o" if coarse else "s", color="C0" if coarse else "C1",
                     label=f"mps-cli, D/l0 = {r['D_over_l0']:.0f}")
     h, lab = ax.get_legend_handles_labels()
     keep = dict(zip(lab, h))
